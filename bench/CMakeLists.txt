@@ -1,0 +1,13 @@
+# armeye_bench: one Google Benchmark binary; each area adds bench/<area>_bench.cpp.
+file(GLOB bench_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp")
+if(bench_sources)
+  add_executable(armeye_bench ${bench_sources})
+  target_link_libraries(armeye_bench PRIVATE armeye_core armeye_io benchmark::benchmark_main)
+  foreach(lib armeye_perception armeye_sim armeye_protocols armeye_drivers armeye_daemon)
+    if(TARGET ${lib})
+      target_link_libraries(armeye_bench PRIVATE ${lib})
+    endif()
+  endforeach()
+  target_compile_definitions(armeye_bench PRIVATE
+    ARMEYE_SHARED_DATA_DIR="${ARMEYE_SHARED_DATA_DIR}" ARMEYE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()

@@ -1,0 +1,14 @@
+# Cross-module and end-to-end tests: tests/*_test.cpp in one executable. They may run the
+# armeye CLI ($<TARGET_FILE:armeye>, as ARMEYE_CLI) and other built programs.
+file(GLOB integration_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp")
+if(integration_sources AND ARMEYE_BUILD_TESTS)
+  set(libs armeye_core armeye_io)
+  foreach(lib armeye_perception armeye_sim armeye_protocols armeye_drivers armeye_daemon)
+    if(TARGET ${lib})
+      list(APPEND libs ${lib})
+    endif()
+  endforeach()
+  armeye_test(armeye_integration_tests SOURCES ${integration_sources} DEPS ${libs})
+  add_dependencies(armeye_integration_tests armeye)
+  target_compile_definitions(armeye_integration_tests PRIVATE ARMEYE_CLI="$<TARGET_FILE:armeye>")
+endif()
