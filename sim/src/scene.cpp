@@ -311,9 +311,12 @@ class Parser {
     Material m;
     if (n["texture"]) {
       static const std::map<std::string, Texture> kTextures = {
-          {"flat", Texture::kFlat},       {"wood", Texture::kWood},
-          {"painted_wood", Texture::kPaintedWood}, {"checker", Texture::kChecker},
-          {"noise", Texture::kNoise},     {"sand", Texture::kSand}};
+          {"flat", Texture::kFlat},
+          {"wood", Texture::kWood},
+          {"painted_wood", Texture::kPaintedWood},
+          {"checker", Texture::kChecker},
+          {"noise", Texture::kNoise},
+          {"sand", Texture::kSand}};
       const std::string t = Text(n["texture"], Join(key, "texture"));
       const auto it = kTextures.find(t);
       if (it == kTextures.end())
@@ -338,9 +341,9 @@ class Parser {
                       const std::map<std::string, int>& materials, int default_material,
                       bool object_level) const {
     if (!n.IsMap()) Fail(key, "expected a mapping");
-    static const std::set<std::string> kPartKeys = {"shape",    "size_m",     "radius_m",
-                                                    "length_m", "radii_m",    "position_m",
-                                                    "rpy_deg",  "axis",       "material"};
+    static const std::set<std::string> kPartKeys = {"shape",    "size_m",  "radius_m",
+                                                    "length_m", "radii_m", "position_m",
+                                                    "rpy_deg",  "axis",    "material"};
     if (!object_level) CheckKeys(n, key, kPartKeys);
     Primitive p;
     if (!n["shape"]) Fail(Join(key, "shape"), "missing");
@@ -479,8 +482,7 @@ class Parser {
                  "intensity", "reference_distance_m", "shadows"});
       Projector& pr = s.projector;
       pr.enabled = Bool(p, "projector", "enabled", true);
-      if (!p["position_m"] || !p["look_at_m"])
-        Fail("projector", "needs position_m and look_at_m");
+      if (!p["position_m"] || !p["look_at_m"]) Fail("projector", "needs position_m and look_at_m");
       pr.T_base_projector = Pose(p, "projector");
       pr.fov_deg = Number(p, "projector", "fov_deg", pr.fov_deg);
       pr.resolution_px = Integer(p, "projector", "resolution_px", pr.resolution_px);
@@ -494,15 +496,15 @@ class Parser {
     if (const YAML::Node objs = root["objects"]) {
       if (!objs.IsSequence()) Fail("objects", "expected a list");
       for (std::size_t i = 0; i < objs.size(); ++i)
-        s.objects.push_back(ParseObject(objs[i], "objects[" + std::to_string(i) + "]",
-                                        material_index));
+        s.objects.push_back(
+            ParseObject(objs[i], "objects[" + std::to_string(i) + "]", material_index));
     }
     AssignLabels(&s);
 
     if (const YAML::Node t = root["trajectory"]) {
-      CheckKeys(t, "trajectory",
-                {"position_m", "look_at_m", "rpy_deg", "direction", "step_m", "count",
-                 "reference"});
+      CheckKeys(
+          t, "trajectory",
+          {"position_m", "look_at_m", "rpy_deg", "direction", "step_m", "count", "reference"});
       Trajectory& tr = s.trajectory;
       if (!t["position_m"]) Fail("trajectory.position_m", "missing");
       if (!t["look_at_m"] && !t["rpy_deg"])
@@ -541,8 +543,8 @@ class Parser {
                 {"name", "role", "label", "shape", "size_m", "radius_m", "length_m", "radii_m",
                  "position_m", "rpy_deg", "axis", "material"});
     } else {
-      CheckKeys(n, key, {"name", "role", "label", "position_m", "rpy_deg", "axis", "material",
-                         "parts"});
+      CheckKeys(n, key,
+                {"name", "role", "label", "position_m", "rpy_deg", "axis", "material", "parts"});
     }
     o.name = n["name"] ? Text(n["name"], Join(key, "name")) : key;
     if (n["role"]) {
@@ -574,8 +576,8 @@ class Parser {
       if (!parts || !parts.IsSequence() || parts.size() == 0)
         Fail(Join(key, "parts"), "missing or empty (give parts or a single shape)");
       for (std::size_t k = 0; k < parts.size(); ++k)
-        o.parts.push_back(ParsePart(parts[k], key + ".parts[" + std::to_string(k) + "]",
-                                    materials, default_material, false));
+        o.parts.push_back(ParsePart(parts[k], key + ".parts[" + std::to_string(k) + "]", materials,
+                                    default_material, false));
     }
     return o;
   }

@@ -38,11 +38,12 @@ struct Material {
   Texture texture = Texture::kFlat;
   Eigen::Vector3d color = Eigen::Vector3d::Constant(0.7);
   Eigen::Vector3d color2 = Eigen::Vector3d::Constant(0.4);  ///< second texture colour
-  double scale_m = 0.01;      ///< texture feature size (ring spacing, checker side, grain size)
-  double contrast = 1.0;      ///< 0 = plain `color`, 1 = full swing to `color2`
-  double specular = 0.0;      ///< Blinn-Phong weight (0 = matte paint, ~1 = polished metal)
-  double shininess = 20.0;    ///< Blinn-Phong exponent (larger = smaller, sharper highlights)
-  double reflectivity = 0.0;  ///< weight of a mirrored procedural room (chrome, gold); view-dependent
+  double scale_m = 0.01;    ///< texture feature size (ring spacing, checker side, grain size)
+  double contrast = 1.0;    ///< 0 = plain `color`, 1 = full swing to `color2`
+  double specular = 0.0;    ///< Blinn-Phong weight (0 = matte paint, ~1 = polished metal)
+  double shininess = 20.0;  ///< Blinn-Phong exponent (larger = smaller, sharper highlights)
+  double reflectivity =
+      0.0;  ///< weight of a mirrored procedural room (chrome, gold); view-dependent
 
   /// False with a sentence for values out of range (negative, non-finite, colours outside [0,1]).
   bool IsValid(std::string* error) const;
@@ -98,10 +99,10 @@ struct PointLight {
 struct Projector {
   bool enabled = false;
   Eigen::Isometry3d T_base_projector = Eigen::Isometry3d::Identity();  ///< z forward, like a camera
-  double fov_deg = 45.0;         ///< horizontal and vertical field of view
-  int resolution_px = 1024;      ///< pattern pixels across the field of view
-  double dot_density = 0.25;     ///< share of pattern pixels that are lit
-  double intensity = 0.6;        ///< irradiance of a lit dot at reference_distance_m
+  double fov_deg = 45.0;      ///< horizontal and vertical field of view
+  int resolution_px = 1024;   ///< pattern pixels across the field of view
+  double dot_density = 0.25;  ///< share of pattern pixels that are lit
+  double intensity = 0.6;     ///< irradiance of a lit dot at reference_distance_m
   double reference_distance_m = 1.0;
   bool shadows = true;
 };
@@ -131,7 +132,7 @@ struct Trajectory {
 
 struct Scene {
   std::string name;
-  std::string source;   ///< where the scene came from (file path), for the scan's `source`
+  std::string source;      ///< where the scene came from (file path), for the scan's `source`
   std::uint64_t seed = 1;  ///< seeds sensor noise and the projector pattern
   std::vector<Material> materials;
   std::vector<Object> objects;
