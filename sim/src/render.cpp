@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <stdexcept>
 #include <thread>
@@ -97,6 +98,29 @@ struct ViewPrim {
   Eigen::Matrix3d M_local_camera;
 };
 
+// Light-space culling for shadow rays: every occluder of the segment from a light L to a point p
+// lies on the ray from L through p, so it covers p's direction as seen from L. Primitives are
+// binned by the directions their local boxes cover (a gnomonic grid around the scene's mean
+// direction); primitives reaching behind the light's image plane, or unbounded, are in `always`.
+struct LightGrid {
+  Eigen::Vector3d light_base;
+  Eigen::Matrix3d R_view_base;  // rows: grid x, grid y, mean direction
+  double half_tan = 1.0;        // the grid spans [-half_tan, half_tan]^2 in x/z, y/z
+  int cells = 0;
+  std::vector<std::vector<int>> cell_prims;  // bounded primitives per cell (plus `always`)
+  std::vector<int> always;
+  const std::vector<int>& Candidates(const Eigen::Vector3d& p) const {
+    const Eigen::Vector3d q = R_view_base * (p - light_base);
+    if (!(q.z() > 0.0) || cells == 0) return all;
+    const double x = q.x() / q.z(), y = q.y() / q.z();
+    const int cx = static_cast<int>(std::floor((x / half_tan + 1.0) * 0.5 * cells));
+    const int cy = static_cast<int>(std::floor((y / half_tan + 1.0) * 0.5 * cells));
+    if (cx < 0 || cy < 0 || cx >= cells || cy >= cells) return always;
+    return cell_prims[static_cast<std::size_t>(cy * cells + cx)];
+  }
+  std::vector<int> all;
+};
+
 struct Frame {
   const Scene* scene;
   const PinholeCamera* camera;
@@ -109,6 +133,8 @@ struct Frame {
   bool projector;
   Eigen::Isometry3d T_projector_base;
   double projector_tan_half;
+  std::vector<LightGrid> light_grids;  // per Scene::lights entry
+  LightGrid projector_grid;
 };
 
 // Screen tiles each primitive can cover: its local box's 8 corners projected, or all tiles when
@@ -156,6 +182,82 @@ void BuildTiles(Frame* f) {
   }
 }
 
+LightGrid BuildLightGrid(const std::vector<Placed>& prims, const Eigen::Vector3d& light) {
+  constexpr int kCells = 48;
+  LightGrid g;
+  g.light_base = light;
+  for (int k = 0; k < static_cast<int>(prims.size()); ++k) g.all.push_back(k);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  int bounded = 0;
+  for (const Placed& p : prims)
+    if (p.radius_m < kInf) {
+      mean += (p.center_base - light).normalized();
+      ++bounded;
+    }
+  if (bounded == 0 || mean.norm() < 1e-6) {
+    g.always = g.all;
+    return g;
+  }
+  const Eigen::Vector3d z = mean.normalized();
+  const Eigen::Vector3d x = (std::abs(z.z()) < 0.9 ? z.cross(Eigen::Vector3d::UnitZ())
+                                                   : z.cross(Eigen::Vector3d::UnitX()))
+                                .normalized();
+  g.R_view_base.row(0) = x.transpose();
+  g.R_view_base.row(1) = z.cross(x).transpose();
+  g.R_view_base.row(2) = z.transpose();
+  struct Rect {
+    int k;
+    double x0, x1, y0, y1;
+  };
+  std::vector<Rect> rects;
+  double extent = 1e-6;
+  for (int k = 0; k < static_cast<int>(prims.size()); ++k) {
+    const Placed& p = prims[static_cast<std::size_t>(k)];
+    bool everywhere = !(p.radius_m < kInf);
+    Rect r{k, kInf, -kInf, kInf, -kInf};
+    for (int c = 0; c < 8 && !everywhere; ++c) {
+      const Eigen::Vector3d corner_local((c & 1 ? 1 : -1) * p.half_extents.x(),
+                                         (c & 2 ? 1 : -1) * p.half_extents.y(),
+                                         (c & 4 ? 1 : -1) * p.half_extents.z());
+      const Eigen::Vector3d q =
+          g.R_view_base * (p.R_base_local * corner_local + p.t_base_local - light);
+      if (q.z() <= 1e-3) {
+        everywhere = true;
+        break;
+      }
+      r.x0 = std::min(r.x0, q.x() / q.z());
+      r.x1 = std::max(r.x1, q.x() / q.z());
+      r.y0 = std::min(r.y0, q.y() / q.z());
+      r.y1 = std::max(r.y1, q.y() / q.z());
+    }
+    if (everywhere) {
+      g.always.push_back(k);
+      continue;
+    }
+    extent = std::max({extent, std::abs(r.x0), std::abs(r.x1), std::abs(r.y0), std::abs(r.y1)});
+    rects.push_back(r);
+  }
+  g.half_tan = extent * 1.001;
+  g.cells = kCells;
+  g.cell_prims.assign(static_cast<std::size_t>(kCells * kCells), {});
+  auto cell = [&](double t) {
+    return std::clamp(static_cast<int>(std::floor((t / g.half_tan + 1.0) * 0.5 * kCells)), 0,
+                      kCells - 1);
+  };
+  // Primitives in index order in every cell, so that the shadow test order is fixed.
+  std::vector<std::vector<int>> lists(static_cast<std::size_t>(kCells * kCells));
+  for (const Rect& r : rects)
+    for (int cy = cell(r.y0); cy <= cell(r.y1); ++cy)
+      for (int cx = cell(r.x0); cx <= cell(r.x1); ++cx)
+        lists[static_cast<std::size_t>(cy * kCells + cx)].push_back(r.k);
+  for (std::size_t i = 0; i < lists.size(); ++i) {
+    std::vector<int>& l = g.cell_prims[i];
+    std::merge(lists[i].begin(), lists[i].end(), g.always.begin(), g.always.end(),
+               std::back_inserter(l));
+  }
+  return g;
+}
+
 Frame Prepare(const Scene& scene, const PinholeCamera& camera, const Eigen::Isometry3d& T,
               bool projector_on) {
   Frame f;
@@ -170,14 +272,20 @@ Frame Prepare(const Scene& scene, const PinholeCamera& camera, const Eigen::Isom
   f.projector = projector_on && scene.projector.enabled;
   f.T_projector_base = scene.projector.T_base_projector.inverse();
   f.projector_tan_half = std::tan(0.5 * scene.projector.fov_deg * 3.14159265358979323846 / 180.0);
+  for (const PointLight& l : scene.lights)
+    f.light_grids.push_back(l.shadows ? BuildLightGrid(f.prims, l.position_m) : LightGrid{});
+  if (f.projector && scene.projector.shadows)
+    f.projector_grid = BuildLightGrid(f.prims, scene.projector.T_base_projector.translation());
   return f;
 }
 
 // True when the segment p + t (q - p), t in (0, 1), hits any primitive.
-bool Occluded(const Frame& f, const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
+bool Occluded(const Frame& f, const LightGrid& grid, const Eigen::Vector3d& p,
+              const Eigen::Vector3d& q) {
   const Eigen::Vector3d d = q - p;
   const double dd = d.squaredNorm();
-  for (const Placed& prim : f.prims) {
+  for (int k : grid.Candidates(p)) {
+    const Placed& prim = f.prims[static_cast<std::size_t>(k)];
     if (prim.radius_m < kInf) {
       // Distance from the bounding sphere's centre to the segment.
       const Eigen::Vector3d w = prim.center_base - p;
@@ -210,13 +318,14 @@ Shade ShadePoint(const Frame& f, const Placed& prim, const Eigen::Vector3d& p_lo
 
   double diffuse = s.ambient;
   Eigen::Vector3d specular = Eigen::Vector3d::Zero();
-  for (const PointLight& light : s.lights) {
+  for (std::size_t li = 0; li < s.lights.size(); ++li) {
+    const PointLight& light = s.lights[li];
     const Eigen::Vector3d to_light = light.position_m - p_base;
     const double dist = to_light.norm();
     const Eigen::Vector3d l = to_light / dist;
     const double cos_in = n.dot(l);
     if (cos_in <= 0.0) continue;
-    if (light.shadows && Occluded(f, p_off, light.position_m)) continue;
+    if (light.shadows && Occluded(f, f.light_grids[li], p_off, light.position_m)) continue;
     const double ratio = light.reference_distance_m / dist;
     const double irr = light.intensity * ratio * ratio;
     diffuse += irr * cos_in;
@@ -242,8 +351,8 @@ Shade ShadePoint(const Frame& f, const Placed& prim, const Eigen::Vector3d& p_lo
         const Eigen::Vector3d to_p = pr.T_base_projector.translation() - p_base;
         const double dist = to_p.norm();
         const double cos_in = n.dot(to_p / dist);
-        if (cos_in > 0.0 &&
-            !(pr.shadows && Occluded(f, p_off, pr.T_base_projector.translation()))) {
+        if (cos_in > 0.0 && !(pr.shadows && Occluded(f, f.projector_grid, p_off,
+                                                     pr.T_base_projector.translation()))) {
           const double res = pr.resolution_px;
           const double dots = detail::DotPattern((x + 1.0) * 0.5 * res, (y + 1.0) * 0.5 * res,
                                                  pr.dot_density, detail::Hash(s.seed, 0xd075u));

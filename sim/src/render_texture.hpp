@@ -99,12 +99,12 @@ inline Eigen::Vector3d Albedo(const Material& m, const Eigen::Vector3d& p_local,
       q[1] = p_local[b];
       q[2] = p_local[c];
       const Eigen::Vector3d warp_p(q[0] * 1.5, q[1] * 6.0, q[2] * 6.0);
-      const double warp = 0.35 * (Fbm(warp_p, 3, seed) - 0.5);
+      const double warp = 0.35 * (Fbm(warp_p, 2, seed) - 0.5);
       const double r = std::hypot(q[1] + 0.31, q[2] + 0.23) + warp * 0.2;
       const double ring = 0.5 + 0.5 * std::sin(6.283185307179586 * r / s);
       const double late = ring * ring * ring;
       const Eigen::Vector3d pore_p(q[0] * 40.0, q[1] * 900.0, q[2] * 900.0);
-      const double pores = Fbm(pore_p, 2, seed ^ 0xabcdULL);
+      const double pores = ValueNoise(pore_p, seed ^ 0xabcdULL);
       w = 0.75 * late + 0.25 * pores;
       break;
     }
@@ -136,7 +136,7 @@ inline double EnvironmentRadiance(const Eigen::Vector3d& r) {
   const double widths[3] = {0.004, 0.004, 0.03};
   const double gains[3] = {2.5, 2.0, 0.9};
   for (int i = 0; i < 3; ++i) e += gains[i] * std::exp(-(1.0 - r.dot(lamps[i])) / widths[i]);
-  e += 0.25 * (Fbm(r * 3.0, 3, 0x5eedULL) - 0.5);
+  e += 0.25 * (Fbm(r * 3.0, 2, 0x5eedULL) - 0.5);
   return std::max(0.0, e);
 }
 
