@@ -725,6 +725,9 @@ std::optional<HandleTruth> ComputeHandleTruth(const Scene& scene, const PinholeC
     // Deterministic sign: toward +e_h, or +e_v for a vertical long axis.
     const double ref = std::abs(e_long.dot(e_h)) > 1e-6 ? e_long.dot(e_h) : e_long.dot(e_v);
     if (ref < 0.0) e_long = -e_long;
+    // Within 1 mrad of the door's horizontal or vertical is sampling noise: snap to it.
+    if (std::abs(e_long.dot(e_v)) < 1e-3) e_long = e_h;
+    if (std::abs(e_long.dot(e_h)) < 1e-3) e_long = e_v;
   }
   const Eigen::Vector3d e_second = n.cross(e_long);
   Eigen::Matrix3d axes;

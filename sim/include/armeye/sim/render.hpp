@@ -58,7 +58,9 @@ RenderedView Render(const Scene& scene, const PinholeCamera& camera,
 /// rows: long axis = largest principal direction of the geometry projected on the door plane,
 /// second = normal x long, third = the door normal pointing toward the camera; size_m = full
 /// extents; centre = the box centre (base frame). A near-round handle (principal values within
-/// 10 %) takes the horizontal door direction as its long axis.
+/// 10 %) takes the horizontal door direction as its long axis; a long axis within 1 mrad of the
+/// door's horizontal or vertical is snapped to it (the principal directions come from surface
+/// samples 0.5 mm apart). Extents are exact (support functions) when nothing was clipped.
 /// Returns nullopt when the scene has no handle; found = false when none of it is in the view.
 /// Throws std::invalid_argument when the scene has a handle but no door.
 std::optional<HandleTruth> ComputeHandleTruth(const Scene& scene, const PinholeCamera& camera,
