@@ -1,0 +1,554 @@
+// The default depth method: multi-view plane sweep over inverse depth with the known poses,
+// census costs fused over the best k views, 8-path semi-global aggregation on the coarsest level,
+// parabola sub-plane refinement, coarse-to-fine band refinement, a left-right check for two-view
+// scans, speckle removal and background-side hole filling.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <vector>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "depth_internal.hpp"
+
+namespace armeye::depth_internal {
+namespace {
+
+constexpr int kCensusRadius = 3;      // 7x7 window, 48 bits
+constexpr int kCostScale = 4;         // cost = kCostScale * mean Hamming distance
+constexpr int kMaxViews = 32;         // views fused per pixel
+constexpr float kNoViewCost = 24.0f;  // mean Hamming when no view sees the point (chance level)
+
+/// A census-transformed image: bit i of a pixel is set when neighbour i is darker than the centre.
+struct CensusImage {
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint64_t> code;
+};
+
+CensusImage Census(const cv::Mat& gray) {
+  CensusImage c;
+  c.width = gray.cols;
+  c.height = gray.rows;
+  c.code.assign(gray.total(), 0);
+  cv::Mat padded;
+  cv::copyMakeBorder(gray, padded, kCensusRadius, kCensusRadius, kCensusRadius, kCensusRadius,
+                     cv::BORDER_REPLICATE);
+  cv::parallel_for_(cv::Range(0, gray.rows), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      std::uint64_t* out = &c.code[static_cast<std::size_t>(y) * gray.cols];
+      for (int x = 0; x < gray.cols; ++x) {
+        const std::uint8_t centre = padded.at<std::uint8_t>(y + kCensusRadius, x + kCensusRadius);
+        std::uint64_t bits = 0;
+        for (int dy = -kCensusRadius; dy <= kCensusRadius; ++dy) {
+          const std::uint8_t* row = padded.ptr<std::uint8_t>(y + kCensusRadius + dy) + x;
+          for (int dx = 0; dx <= 2 * kCensusRadius; ++dx) {
+            if (dy == 0 && dx == kCensusRadius) continue;
+            bits = (bits << 1) | (row[dx] < centre ? 1u : 0u);
+          }
+        }
+        out[x] = bits;
+      }
+    }
+  });
+  return c;
+}
+
+/// One pyramid level: camera, reference gray image and census of every frame.
+struct Level {
+  PinholeCamera camera;
+  cv::Mat ref_gray;
+  std::vector<CensusImage> census;  // per frame (empty for frames not used)
+};
+
+/// Where a reference pixel lands in view j at inverse depth rho: x_j ~ M (u, v, 1) + rho b,
+/// with M = K R_j_ref K^-1 and b = K t_j_ref (the plane-induced homography of a fronto-parallel
+/// plane at depth 1/rho).
+struct ViewGeometry {
+  Eigen::Matrix3f M;
+  Eigen::Vector3f b;
+  const CensusImage* census = nullptr;
+};
+
+std::vector<ViewGeometry> Geometry(const PreparedScan& p, const Level& level,
+                                   const std::vector<int>& views) {
+  const Eigen::Matrix3d K = level.camera.KEigen();
+  std::vector<ViewGeometry> g;
+  for (int j : views) {
+    const Eigen::Isometry3d T_j_ref = p.T_ref_frame[static_cast<std::size_t>(j)].inverse();
+    ViewGeometry v;
+    v.M = (K * T_j_ref.linear() * K.inverse()).cast<float>();
+    v.b = (K * T_j_ref.translation()).cast<float>();
+    v.census = &level.census[static_cast<std::size_t>(j)];
+    g.push_back(v);
+  }
+  return g;
+}
+
+/// Matching costs C[(y W + x) D + k] (uint16, kCostScale x mean of the best_k view Hamming
+/// distances) for rho = base(x, y) + k step, k = 0..D-1. base is a CV_32F map or, when empty,
+/// the constant rho0.
+std::vector<std::uint16_t> SweepCosts(const Level& level, const std::vector<ViewGeometry>& views,
+                                      const cv::Mat& base, float rho0, float step, int D,
+                                      int best_k) {
+  const int W = level.camera.width, H = level.camera.height;
+  const CensusImage& ref = level.census[0];  // filled by the caller: slot 0 = reference
+  std::vector<std::uint16_t> C(static_cast<std::size_t>(W) * H * D);
+  const int V = static_cast<int>(views.size());
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    std::vector<float> per_view(static_cast<std::size_t>(V) * D);
+    std::vector<std::uint8_t> seen(static_cast<std::size_t>(V) * D);
+    for (int y = rows.start; y < rows.end; ++y) {
+      for (int x = 0; x < W; ++x) {
+        const std::uint64_t r = ref.code[static_cast<std::size_t>(y) * W + x];
+        const float b0 = base.empty() ? rho0 : base.at<float>(y, x);
+        for (int v = 0; v < V; ++v) {
+          const ViewGeometry& g = views[static_cast<std::size_t>(v)];
+          const Eigen::Vector3f a =
+              g.M * Eigen::Vector3f(static_cast<float>(x), static_cast<float>(y), 1.0f);
+          const CensusImage& cj = *g.census;
+          for (int k = 0; k < D; ++k) {
+            const float rho = b0 + static_cast<float>(k) * step;
+            const float z = a.z() + rho * g.b.z();
+            const std::size_t idx = static_cast<std::size_t>(v) * D + k;
+            seen[idx] = 0;
+            if (!(z > 1e-6f)) continue;
+            const float inv = 1.0f / z;
+            const int u = static_cast<int>(std::floor((a.x() + rho * g.b.x()) * inv + 0.5f));
+            const int w = static_cast<int>(std::floor((a.y() + rho * g.b.y()) * inv + 0.5f));
+            if (u < 0 || w < 0 || u >= cj.width || w >= cj.height) continue;
+            per_view[idx] = static_cast<float>(
+                __builtin_popcountll(r ^ cj.code[static_cast<std::size_t>(w) * cj.width + u]));
+            seen[idx] = 1;
+          }
+        }
+        std::uint16_t* out = &C[(static_cast<std::size_t>(y) * W + x) * D];
+        for (int k = 0; k < D; ++k) {
+          std::array<float, kMaxViews> best;
+          int n = 0;
+          for (int v = 0; v < V; ++v) {
+            const std::size_t idx = static_cast<std::size_t>(v) * D + k;
+            if (!seen[idx]) continue;
+            // Insertion into the sorted list of the n smallest so far (n <= V <= kMaxViews).
+            int i = n++;
+            while (i > 0 && best[static_cast<std::size_t>(i - 1)] > per_view[idx]) {
+              best[static_cast<std::size_t>(i)] = best[static_cast<std::size_t>(i - 1)];
+              --i;
+            }
+            best[static_cast<std::size_t>(i)] = per_view[idx];
+          }
+          float cost = kNoViewCost;
+          if (n > 0) {
+            const int m = std::min(n, best_k);
+            cost = std::accumulate(best.begin(), best.begin() + m, 0.0f) / static_cast<float>(m);
+          }
+          out[k] = static_cast<std::uint16_t>(std::lround(cost * kCostScale));
+        }
+      }
+    }
+  });
+  return C;
+}
+
+/// Semi-global aggregation (Hirschmueller 2008) over 8 paths of the cost volume C (W x H x D):
+/// returns S = sum over paths of L_r, with L_r(p, d) = C(p, d) + min(L_r(p-r, d),
+/// L_r(p-r, d+-1) + P1, min_k L_r(p-r, k) + P2') - min_k L_r(p-r, k), where P2' shrinks across
+/// intensity edges of the reference image. The forward (top-down) and backward (bottom-up) four
+/// paths run as two parallel tasks.
+std::vector<std::uint16_t> Sgm(const std::vector<std::uint16_t>& C, const cv::Mat& gray, int W,
+                               int H, int D, int P1, int P2) {
+  std::vector<std::uint16_t> S_fwd(C.size()), S_bwd(C.size());
+  auto pass = [&](bool forward, std::vector<std::uint16_t>& S) {
+    // Directions relative to the scan: horizontal (previous pixel in this row), and three from the
+    // previous row: diagonal behind, straight, diagonal ahead.
+    const int dir = forward ? 1 : -1;
+    std::vector<std::int32_t> prev_rows[3], cur_rows[3];
+    std::vector<std::int32_t> prev_min[3], cur_min[3];
+    for (int r = 0; r < 3; ++r) {
+      prev_rows[r].assign(static_cast<std::size_t>(W) * D, 0);
+      cur_rows[r].assign(static_cast<std::size_t>(W) * D, 0);
+      prev_min[r].assign(static_cast<std::size_t>(W), 0);
+      cur_min[r].assign(static_cast<std::size_t>(W), 0);
+    }
+    std::vector<std::int32_t> Lh(static_cast<std::size_t>(D)), Lh_new(static_cast<std::size_t>(D));
+    auto update = [&](const std::uint16_t* c, const std::int32_t* Lp, std::int32_t min_p, int p2,
+                      std::int32_t* L) {
+      std::int32_t mn = std::numeric_limits<std::int32_t>::max();
+      for (int d = 0; d < D; ++d) {
+        std::int32_t best = std::min(Lp[d], min_p + p2);
+        if (d > 0) best = std::min(best, Lp[d - 1] + P1);
+        if (d + 1 < D) best = std::min(best, Lp[d + 1] + P1);
+        L[d] = c[d] + best - min_p;
+        mn = std::min(mn, L[d]);
+      }
+      return mn;
+    };
+    auto p2_at = [&](int x0, int y0, int x1, int y1) {
+      const int di = std::abs(static_cast<int>(gray.at<std::uint8_t>(y0, x0)) -
+                              static_cast<int>(gray.at<std::uint8_t>(y1, x1)));
+      return std::max(P1 + 1, P2 * 16 / (16 + di));
+    };
+    for (int step = 0; step < H; ++step) {
+      const int y = forward ? step : H - 1 - step;
+      const int yp = y - dir;
+      const bool has_prev_row = yp >= 0 && yp < H;
+      std::int32_t min_h = 0;
+      for (int s = 0; s < W; ++s) {
+        const int x = forward ? s : W - 1 - s;
+        const std::uint16_t* c = &C[(static_cast<std::size_t>(y) * W + x) * D];
+        std::uint16_t* out = &S[(static_cast<std::size_t>(y) * W + x) * D];
+        // Horizontal path.
+        if (s == 0) {
+          for (int d = 0; d < D; ++d) Lh_new[static_cast<std::size_t>(d)] = c[d];
+          min_h = *std::min_element(Lh_new.begin(), Lh_new.end());
+        } else {
+          min_h = update(c, Lh.data(), min_h, p2_at(x, y, x - dir, y), Lh_new.data());
+        }
+        std::swap(Lh, Lh_new);
+        for (int d = 0; d < D; ++d)
+          out[d] = static_cast<std::uint16_t>(Lh[static_cast<std::size_t>(d)]);
+        // Paths from the previous row: predecessor columns x - dir, x, x + dir.
+        for (int r = 0; r < 3; ++r) {
+          const int xp = x + (r - 1) * dir * -1;
+          std::int32_t* L = &cur_rows[r][static_cast<std::size_t>(x) * D];
+          if (!has_prev_row || xp < 0 || xp >= W) {
+            std::int32_t mn = std::numeric_limits<std::int32_t>::max();
+            for (int d = 0; d < D; ++d) {
+              L[d] = c[d];
+              mn = std::min(mn, L[d]);
+            }
+            cur_min[r][static_cast<std::size_t>(x)] = mn;
+          } else {
+            cur_min[r][static_cast<std::size_t>(x)] =
+                update(c, &prev_rows[r][static_cast<std::size_t>(xp) * D],
+                       prev_min[r][static_cast<std::size_t>(xp)], p2_at(x, y, xp, yp), L);
+          }
+          for (int d = 0; d < D; ++d) out[d] = static_cast<std::uint16_t>(out[d] + L[d]);
+        }
+      }
+      for (int r = 0; r < 3; ++r) {
+        std::swap(prev_rows[r], cur_rows[r]);
+        std::swap(prev_min[r], cur_min[r]);
+      }
+    }
+  };
+  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) pass(i == 0, i == 0 ? S_fwd : S_bwd);
+  });
+  for (std::size_t i = 0; i < S_fwd.size(); ++i)
+    S_fwd[i] = static_cast<std::uint16_t>(std::min<int>(65535, S_fwd[i] + S_bwd[i]));
+  return S_fwd;
+}
+
+/// Winner-take-all with parabola refinement over a cost volume (any aggregation). Writes the
+/// sub-plane index (CV_32F) and a confidence in [0, 1] from the uniqueness of the minimum (the
+/// relative margin to the best cost outside the winner's neighbourhood) and the curve's
+/// curvature there.
+template <typename T>
+void WinnerTakeAll(const std::vector<T>& S, int W, int H, int D, cv::Mat* index, cv::Mat* conf) {
+  *index = cv::Mat(H, W, CV_32F);
+  *conf = cv::Mat(H, W, CV_32F);
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      for (int x = 0; x < W; ++x) {
+        const T* s = &S[(static_cast<std::size_t>(y) * W + x) * D];
+        int best = 0;
+        for (int d = 1; d < D; ++d)
+          if (s[d] < s[best]) best = d;
+        double second = std::numeric_limits<double>::infinity();
+        for (int d = 0; d < D; ++d)
+          if (std::abs(d - best) > 1) second = std::min(second, static_cast<double>(s[d]));
+        double offset = 0.0, curvature = 0.0;
+        if (best > 0 && best + 1 < D) {
+          const double l = s[best - 1], c = s[best], r = s[best + 1];
+          const double den = l - 2.0 * c + r;
+          if (den > 0.0) offset = std::clamp(0.5 * (l - r) / den, -0.5, 0.5);
+          curvature = den;
+        }
+        const double c = static_cast<double>(s[best]);
+        const double uniq = std::isfinite(second) ? (second - c) / std::max(c, 1.0) : 1.0;
+        const double curv = curvature / std::max(c, 1.0);
+        double q = std::min(1.0, uniq / 0.15) * std::min(1.0, 0.25 + curv / 0.05);
+        if (best == 0 || best == D - 1) q *= 0.25;  // at the end of the searched range
+        index->at<float>(y, x) = static_cast<float>(best + offset);
+        conf->at<float>(y, x) = static_cast<float>(std::clamp(q, 0.0, 1.0));
+      }
+    }
+  });
+}
+
+/// Builds pyramid levels 0..top for the frames in `frames` (always including the reference).
+std::vector<Level> BuildPyramid(const PreparedScan& p, const std::vector<int>& frames, int top) {
+  std::vector<Level> levels(static_cast<std::size_t>(top) + 1);
+  std::vector<cv::Mat> imgs(p.gray.size());
+  for (int j : frames) imgs[static_cast<std::size_t>(j)] = p.gray[static_cast<std::size_t>(j)];
+  PinholeCamera cam = p.camera;
+  for (int l = 0; l <= top; ++l) {
+    Level& L = levels[static_cast<std::size_t>(l)];
+    if (l > 0) {
+      cam = cam.Scaled(0.5);
+      for (int j : frames) {
+        cv::Mat down;
+        cv::pyrDown(imgs[static_cast<std::size_t>(j)], down, cv::Size(cam.width, cam.height));
+        imgs[static_cast<std::size_t>(j)] = down;
+      }
+    }
+    L.camera = cam;
+    L.ref_gray = imgs[static_cast<std::size_t>(p.reference)];
+    L.census.resize(p.gray.size() + 1);
+    // Slot 0 is the reference; slot j + 1 frame j (so SweepCosts finds the reference at 0).
+    L.census[0] = Census(L.ref_gray);
+    for (int j : frames)
+      if (j != p.reference)
+        L.census[static_cast<std::size_t>(j) + 1] = Census(imgs[static_cast<std::size_t>(j)]);
+  }
+  return levels;
+}
+
+/// The sweep plan: the coarsest level, the number of planes there and the inverse-depth step.
+struct Plan {
+  int level = 0;
+  int planes = 0;
+  double rho_min = 0.0, rho_max = 0.0, step = 0.0;
+};
+
+Plan MakePlan(const PreparedScan& p, const std::vector<int>& views, double lo_m, double hi_m,
+              const DepthOptions& o) {
+  Plan plan;
+  plan.rho_min = 1.0 / hi_m;
+  plan.rho_max = 1.0 / lo_m;
+  double span = 1.0;
+  for (int j : views) span = std::max(span, DisparitySpanPx(p, j, plan.rho_min, plan.rho_max));
+  const double pixels = static_cast<double>(p.camera.width) * p.camera.height;
+  for (plan.level = 0;; ++plan.level) {
+    const double s = std::pow(0.5, plan.level);
+    const int planes = std::max(16, static_cast<int>(std::ceil(span * s)) + 1);
+    const double evals = pixels * s * s * planes * static_cast<double>(views.size());
+    const bool small = p.camera.width * s < 80 || p.camera.height * s < 60;
+    if ((planes <= o.max_planes && evals <= o.max_sweep_evaluations) ||
+        plan.level >= o.max_pyramid_levels || small) {
+      plan.planes = std::min(planes, o.max_planes);
+      break;
+    }
+  }
+  plan.step = (plan.rho_max - plan.rho_min) / (plan.planes - 1);
+  return plan;
+}
+
+/// Inverse depth (CV_32F) and confidence on one level, the coarsest: sweep + SGM + WTA.
+void CoarseSweep(const PreparedScan& p, const Level& level, const std::vector<int>& views,
+                 const Plan& plan, const DepthOptions& o, cv::Mat* rho, cv::Mat* conf,
+                 StageTimer* timer) {
+  const int W = level.camera.width, H = level.camera.height, D = plan.planes;
+  const auto geometry = Geometry(p, level, views);
+  std::vector<ViewGeometry> g = geometry;
+  for (std::size_t i = 0; i < g.size(); ++i)
+    g[i].census = &level.census[static_cast<std::size_t>(views[i]) + 1];
+  const int best_k = std::max(
+      1, static_cast<int>(std::ceil(o.best_view_fraction * static_cast<double>(views.size()))));
+  const auto C = SweepCosts(level, g, cv::Mat(), static_cast<float>(plan.rho_min),
+                            static_cast<float>(plan.step), D, best_k);
+  if (timer) timer->Mark("sweep");
+  const auto S =
+      Sgm(C, level.ref_gray, W, H, D, static_cast<int>(std::lround(o.sgm_p1 * kCostScale)),
+          static_cast<int>(std::lround(o.sgm_p2 * kCostScale)));
+  if (timer) timer->Mark("sgm");
+  cv::Mat index;
+  WinnerTakeAll(S, W, H, D, &index, conf);
+  *rho = index * plan.step + plan.rho_min;
+}
+
+/// Refines an inverse-depth map on a finer level: a band of 2R+1 hypotheses around the upsampled
+/// estimate, costs box-aggregated over 5x5 pixels, winner plus parabola.
+void RefineLevel(const PreparedScan& p, const Level& level, const std::vector<int>& views,
+                 double step, int best_k, cv::Mat* rho, cv::Mat* conf) {
+  constexpr int R = 3, D = 2 * R + 1;
+  const int W = level.camera.width, H = level.camera.height;
+  cv::Mat up_rho, up_conf;
+  cv::resize(*rho, up_rho, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
+  cv::resize(*conf, up_conf, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
+  std::vector<ViewGeometry> g = Geometry(p, level, views);
+  for (std::size_t i = 0; i < g.size(); ++i)
+    g[i].census = &level.census[static_cast<std::size_t>(views[i]) + 1];
+  const cv::Mat base = up_rho - static_cast<float>(R * step);
+  const auto C = SweepCosts(level, g, base, 0.0f, static_cast<float>(step), D, best_k);
+  // Box aggregation of each hypothesis slice.
+  std::vector<float> A(C.size());
+  cv::parallel_for_(cv::Range(0, D), [&](const cv::Range& ks) {
+    cv::Mat slice(H, W, CV_32F), agg;
+    for (int k = ks.start; k < ks.end; ++k) {
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+          slice.at<float>(y, x) = C[(static_cast<std::size_t>(y) * W + x) * D + k];
+      cv::boxFilter(slice, agg, CV_32F, cv::Size(5, 5), cv::Point(-1, -1), true,
+                    cv::BORDER_REPLICATE);
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+          A[(static_cast<std::size_t>(y) * W + x) * D + k] = agg.at<float>(y, x);
+    }
+  });
+  cv::Mat index, local_conf;
+  WinnerTakeAll(A, W, H, D, &index, &local_conf);
+  *rho = base + index * step;
+  // A winner at the band's end means the coarse estimate was off: keep it but trust it less.
+  *conf = up_conf.mul(0.5 + 0.5 * local_conf);
+}
+
+/// A copy of the prepared scan with frame `j` as the reference (for the left-right check).
+PreparedScan ReReferenced(const PreparedScan& p, int j) {
+  PreparedScan q = p;
+  q.reference = j;
+  const Eigen::Isometry3d T_j_ref = p.T_ref_frame[static_cast<std::size_t>(j)].inverse();
+  for (std::size_t i = 0; i < p.T_ref_frame.size(); ++i) {
+    q.T_ref_frame[i] = T_j_ref * p.T_ref_frame[i];
+    q.baseline_m[i] = q.T_ref_frame[i].translation().norm();
+  }
+  return q;
+}
+
+/// Marks pixels whose inverse depth is not confirmed by the other view's map (projected there
+/// and back). Returns the mask of consistent pixels.
+cv::Mat LeftRightConsistent(const PreparedScan& p, int j, const PinholeCamera& cam,
+                            const cv::Mat& rho_ref, const cv::Mat& rho_j, double max_diff) {
+  const Eigen::Matrix3d K = cam.KEigen(), K_inv = K.inverse();
+  const Eigen::Isometry3d T_ref_j = p.T_ref_frame[static_cast<std::size_t>(j)];
+  const Eigen::Isometry3d T_j_ref = T_ref_j.inverse();
+  cv::Mat ok(rho_ref.size(), CV_8U, cv::Scalar(0));
+  for (int y = 0; y < rho_ref.rows; ++y)
+    for (int x = 0; x < rho_ref.cols; ++x) {
+      const double r = rho_ref.at<float>(y, x);
+      if (!(r > 0.0)) continue;
+      const Eigen::Vector3d X = T_j_ref * (K_inv * Eigen::Vector3d(x, y, 1.0) / r);
+      if (X.z() <= 0.0) continue;
+      const Eigen::Vector3d q = K * X;
+      const int u = static_cast<int>(std::lround(q.x() / q.z()));
+      const int v = static_cast<int>(std::lround(q.y() / q.z()));
+      if (u < 0 || v < 0 || u >= rho_j.cols || v >= rho_j.rows) continue;
+      const double rj = rho_j.at<float>(v, u);
+      if (!(rj > 0.0)) continue;
+      const Eigen::Vector3d Y = T_ref_j * (K_inv * Eigen::Vector3d(u, v, 1.0) / rj);
+      if (Y.z() > 0.0 && std::abs(1.0 / Y.z() - r) <= max_diff) ok.at<std::uint8_t>(y, x) = 255;
+    }
+  return ok;
+}
+
+/// Fills invalid pixels (mask == 0) from the farther (smaller inverse depth) of the nearest valid
+/// pixels on either side along rows (or columns when the epipolar motion is mostly vertical):
+/// occluded pixels belong to the background. Only runs of at most max_run pixels are filled.
+void FillFromBackground(cv::Mat* rho, const cv::Mat& valid, bool along_rows, int max_run) {
+  cv::Mat r = along_rows ? *rho : rho->t();
+  cv::Mat m = along_rows ? valid : valid.t();
+  for (int y = 0; y < r.rows; ++y) {
+    float* row = r.ptr<float>(y);
+    const std::uint8_t* ok = m.ptr<std::uint8_t>(y);
+    int x = 0;
+    while (x < r.cols) {
+      if (ok[x]) {
+        ++x;
+        continue;
+      }
+      const int start = x;
+      while (x < r.cols && !ok[x]) ++x;
+      const int end = x;  // [start, end) invalid
+      if (end - start > max_run) continue;
+      const float left = start > 0 ? row[start - 1] : std::numeric_limits<float>::quiet_NaN();
+      const float right = end < r.cols ? row[end] : std::numeric_limits<float>::quiet_NaN();
+      float fill = std::isnan(left) ? right : std::isnan(right) ? left : std::min(left, right);
+      for (int i = start; i < end; ++i) row[i] = fill;
+    }
+  }
+  *rho = along_rows ? r : r.t();
+}
+
+}  // namespace
+
+void ReconstructFast(const PreparedScan& p, const DepthOptions& o, DepthResult* out) {
+  StageTimer timer(&out->timings);
+  double lo = 0.0, hi = 0.0;
+  ResolveDepthRange(p, o, &lo, &hi);
+  out->min_depth_m = lo;
+  out->max_depth_m = hi;
+  std::vector<int> views =
+      SelectViews(p, std::min(o.max_views == 0 ? kMaxViews : o.max_views, kMaxViews));
+  const Plan plan = MakePlan(p, views, lo, hi, o);
+  timer.Mark("range");
+  const bool two_view = views.size() == 1;
+  std::vector<int> frames = views;
+  frames.push_back(p.reference);
+  const std::vector<Level> levels = BuildPyramid(p, frames, plan.level);
+  timer.Mark("pyramid");
+
+  cv::Mat rho, conf;
+  CoarseSweep(p, levels[static_cast<std::size_t>(plan.level)], views, plan, o, &rho, &conf, &timer);
+  const Level& coarse = levels[static_cast<std::size_t>(plan.level)];
+  cv::Mat valid = conf >= static_cast<float>(o.min_confidence);
+  // Speckles: small regions whose plane index differs from their surroundings.
+  {
+    cv::Mat index16;
+    cv::Mat idx = (rho - plan.rho_min) / plan.step * 16.0;
+    idx.convertTo(index16, CV_16S);
+    index16.setTo(-16, ~valid);
+    const double s = std::pow(0.5, plan.level);
+    cv::filterSpeckles(index16, -16, std::max(4, static_cast<int>(200 * s * s)), 16);
+    valid &= index16 >= 0;
+  }
+  if (two_view) {
+    const int j = views[0];
+    const PreparedScan q = ReReferenced(p, j);
+    std::vector<int> back = {p.reference};
+    std::vector<int> qframes = {p.reference, j};
+    const std::vector<Level> qlevels = BuildPyramid(q, qframes, plan.level);
+    cv::Mat rho_j, conf_j;
+    CoarseSweep(q, qlevels[static_cast<std::size_t>(plan.level)], back, plan, o, &rho_j, &conf_j,
+                nullptr);
+    valid &= LeftRightConsistent(p, j, coarse.camera, rho, rho_j, o.lr_max_diff_planes * plan.step);
+    timer.Mark("left_right");
+  }
+  // Background fill of occlusions (two views) and of small holes.
+  {
+    const Eigen::Vector3d t = p.T_ref_frame[static_cast<std::size_t>(views[0])].translation();
+    const bool rows = std::abs(t.x()) >= std::abs(t.y());
+    const double s = std::pow(0.5, plan.level);
+    const int max_run = two_view ? coarse.camera.width / 2
+                                 : std::max(2, static_cast<int>(std::sqrt(o.max_hole_area_px) * s));
+    cv::Mat filled = rho.clone();
+    filled.setTo(std::numeric_limits<float>::quiet_NaN(), ~valid);
+    if (o.max_hole_area_px > 0 || two_view) FillFromBackground(&filled, valid, rows, max_run);
+    cv::Mat now_valid = filled == filled;  // not NaN
+    conf.setTo(0.0f, ~valid);
+    conf.setTo(0.3f, now_valid & ~valid);  // filled: a guess from the background, flagged as such
+    valid = now_valid;
+    filled.setTo(static_cast<float>(plan.rho_min), ~valid);
+    rho = filled;
+  }
+  timer.Mark("filter");
+  const int best_k = std::max(
+      1, static_cast<int>(std::ceil(o.best_view_fraction * static_cast<double>(views.size()))));
+  double step = plan.step;
+  cv::Mat valid_f;
+  valid.convertTo(valid_f, CV_32F, 1.0 / 255.0);
+  for (int l = plan.level - 1; l >= 0; --l) {
+    step *= 0.5;
+    const Level& level = levels[static_cast<std::size_t>(l)];
+    cv::resize(valid_f, valid_f, cv::Size(level.camera.width, level.camera.height), 0, 0,
+               cv::INTER_NEAREST);
+    conf = conf.mul(valid_f);
+    RefineLevel(p, level, views, step, best_k, &rho, &conf);
+  }
+  if (plan.level > 0) timer.Mark("refine");
+  cv::medianBlur(rho, rho, 3);
+  cv::Mat ok = (valid_f > 0.5f) & (conf >= static_cast<float>(std::min(o.min_confidence, 0.3))) &
+               (rho > 0.0f);
+  out->depth_m = cv::Mat(rho.size(), CV_32F, std::numeric_limits<float>::quiet_NaN());
+  cv::Mat depth = 1.0 / rho;
+  depth.copyTo(out->depth_m, ok);
+  out->confidence = cv::Mat::zeros(rho.size(), CV_32F);
+  conf.copyTo(out->confidence, ok);
+  timer.Mark("finish");
+}
+
+}  // namespace armeye::depth_internal

@@ -1,0 +1,230 @@
+// ReconstructDepth: input checks, preparation, depth range, view selection, dispatch.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "armeye/perception/depth.hpp"
+#include "armeye/perception/depth_triangulation.hpp"
+#include "depth_internal.hpp"
+
+namespace armeye {
+
+std::string ToString(DepthMethod method) {
+  return method == DepthMethod::kThesis ? "thesis" : "fast";
+}
+
+bool ParseDepthMethod(const std::string& text, DepthMethod* method) {
+  if (text == "fast") {
+    *method = DepthMethod::kFast;
+  } else if (text == "thesis") {
+    *method = DepthMethod::kThesis;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+bool DepthOptions::IsValid(std::string* error) const {
+  std::ostringstream why;
+  const bool range_auto = min_depth_m == 0.0 && max_depth_m == 0.0;
+  if (!range_auto &&
+      !(min_depth_m > 0.0 && max_depth_m > min_depth_m && std::isfinite(max_depth_m)))
+    why << "depth range: need 0 < min_depth_m < max_depth_m (or both 0 for automatic), got "
+        << min_depth_m << " and " << max_depth_m;
+  else if (!(range_margin >= 1.0 && range_margin <= 10.0))
+    why << "range_margin must be in [1, 10], got " << range_margin;
+  else if (max_planes < 8 || max_planes > 1024)
+    why << "max_planes must be in [8, 1024], got " << max_planes;
+  else if (!(max_sweep_evaluations >= 1e5))
+    why << "max_sweep_evaluations must be >= 1e5, got " << max_sweep_evaluations;
+  else if (max_pyramid_levels < 0 || max_pyramid_levels > 5)
+    why << "max_pyramid_levels must be in [0, 5], got " << max_pyramid_levels;
+  else if (max_views < 0)
+    why << "max_views must be >= 0 (0 = all), got " << max_views;
+  else if (!(best_view_fraction > 0.0 && best_view_fraction <= 1.0))
+    why << "best_view_fraction must be in (0, 1], got " << best_view_fraction;
+  else if (!(sgm_p1 >= 0.0 && sgm_p2 >= sgm_p1 && sgm_p2 <= 1000.0))
+    why << "SGM penalties need 0 <= sgm_p1 <= sgm_p2 <= 1000, got " << sgm_p1 << " and " << sgm_p2;
+  else if (!(min_confidence >= 0.0 && min_confidence < 1.0))
+    why << "min_confidence must be in [0, 1), got " << min_confidence;
+  else if (max_hole_area_px < 0)
+    why << "max_hole_area_px must be >= 0, got " << max_hole_area_px;
+  else if (!(lr_max_diff_planes > 0.0))
+    why << "lr_max_diff_planes must be positive, got " << lr_max_diff_planes;
+  else if (tvl1_scales < 0 || tvl1_scales > 12)
+    why << "tvl1_scales must be in [0, 12] (0 = automatic), got " << tvl1_scales;
+  else if (median_radius_px < 0 || median_radius_px > 10)
+    why << "median_radius_px must be in [0, 10], got " << median_radius_px;
+  else if (!(min_ray_angle_deg > 0.0 && min_ray_angle_deg < 10.0))
+    why << "min_ray_angle_deg must be in (0, 10), got " << min_ray_angle_deg;
+  if (why.str().empty()) return true;
+  if (error) *error = why.str();
+  return false;
+}
+
+namespace depth_internal {
+
+PreparedScan Prepare(const Scan& scan) {
+  if (scan.frames.size() < 2)
+    throw std::invalid_argument("depth: the scan has " + std::to_string(scan.frames.size()) +
+                                " frame(s); depth from motion needs at least two");
+  std::string why;
+  if (!scan.IsValid(&why)) throw std::invalid_argument("depth: invalid scan: " + why);
+  PreparedScan p;
+  p.camera = scan.camera.Undistorted();
+  p.reference = scan.reference;
+  const Eigen::Isometry3d T_ref_base = scan.ref().T_base_camera.inverse();
+  double widest = 0.0;
+  for (const ScanFrame& f : scan.frames) {
+    cv::Mat gray;
+    if (f.image.channels() == 3) {
+      cv::cvtColor(f.image, gray, cv::COLOR_BGR2GRAY);
+    } else if (f.image.channels() == 4) {
+      cv::cvtColor(f.image, gray, cv::COLOR_BGRA2GRAY);
+    } else {
+      gray = f.image;
+    }
+    if (gray.depth() != CV_8U) throw std::invalid_argument("depth: frame images must be 8-bit");
+    p.gray.push_back(scan.camera.UndistortImage(gray));
+    p.T_ref_frame.push_back(T_ref_base * f.T_base_camera);
+    p.baseline_m.push_back(p.T_ref_frame.back().translation().norm());
+    widest = std::max(widest, p.baseline_m.back());
+  }
+  if (!(widest >= 1e-3))
+    throw std::invalid_argument(
+        "depth: every frame's camera centre is within 1 mm of the reference's (identical poses "
+        "give no parallax)");
+  return p;
+}
+
+std::vector<int> SelectViews(const PreparedScan& p, int max_views) {
+  std::vector<int> candidates;
+  for (int j = 0; j < static_cast<int>(p.gray.size()); ++j)
+    if (j != p.reference && p.baseline_m[static_cast<std::size_t>(j)] >= 1e-4)
+      candidates.push_back(j);
+  std::vector<int> chosen;
+  std::vector<Eigen::Vector3d> centres = {Eigen::Vector3d::Zero()};
+  const std::size_t want =
+      max_views == 0 ? candidates.size() : std::min<std::size_t>(max_views, candidates.size());
+  while (chosen.size() < want) {
+    int best = -1;
+    double best_d = -1.0;
+    for (int j : candidates) {
+      if (std::find(chosen.begin(), chosen.end(), j) != chosen.end()) continue;
+      const Eigen::Vector3d c = p.T_ref_frame[static_cast<std::size_t>(j)].translation();
+      double d = std::numeric_limits<double>::infinity();
+      for (const auto& q : centres) d = std::min(d, (c - q).norm());
+      if (d > best_d) {
+        best_d = d;
+        best = j;
+      }
+    }
+    chosen.push_back(best);
+    centres.push_back(p.T_ref_frame[static_cast<std::size_t>(best)].translation());
+  }
+  return chosen;
+}
+
+double DisparitySpanPx(const PreparedScan& p, int j, double rho_min, double rho_max) {
+  const PinholeCamera& c = p.camera;
+  const Eigen::Matrix3d K = c.KEigen();
+  const Eigen::Isometry3d T_j_ref = p.T_ref_frame[static_cast<std::size_t>(j)].inverse();
+  const Eigen::Matrix3d M = K * T_j_ref.linear() * K.inverse();
+  const Eigen::Vector3d b = K * T_j_ref.translation();
+  double span = 0.0;
+  for (double u : {0.0, 0.5 * c.width, c.width - 1.0})
+    for (double v : {0.0, 0.5 * c.height, c.height - 1.0}) {
+      const Eigen::Vector3d a = M * Eigen::Vector3d(u, v, 1.0);
+      const Eigen::Vector3d x0 = a + rho_min * b, x1 = a + rho_max * b;
+      if (x0.z() <= 0 || x1.z() <= 0) continue;
+      span = std::max(span, (x0.hnormalized() - x1.hnormalized()).norm());
+    }
+  return span;
+}
+
+bool EstimateDepthRange(const PreparedScan& p, double* min_depth_m, double* max_depth_m) {
+  const cv::Mat& ref = p.gray[static_cast<std::size_t>(p.reference)];
+  std::vector<cv::Point2f> corners;
+  cv::goodFeaturesToTrack(ref, corners, 800, 0.005, 5);
+  if (corners.size() < 10) return false;
+  // The widest view and the middle one (robust against both small parallax and large motion).
+  std::vector<int> views = SelectViews(p, 0);
+  std::sort(views.begin(), views.end(), [&](int a, int b) {
+    return p.baseline_m[static_cast<std::size_t>(a)] < p.baseline_m[static_cast<std::size_t>(b)];
+  });
+  std::vector<int> use = {views.back()};
+  if (views.size() >= 3) use.push_back(views[views.size() / 2]);
+  const Eigen::Matrix3d K_inv = p.camera.KEigen().inverse();
+  std::vector<double> depths;
+  for (int j : use) {
+    const cv::Mat& other = p.gray[static_cast<std::size_t>(j)];
+    std::vector<cv::Point2f> fwd, back;
+    std::vector<uchar> st1, st2;
+    std::vector<float> err;
+    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+    cv::calcOpticalFlowPyrLK(ref, other, corners, fwd, st1, err, cv::Size(21, 21), 5, term);
+    cv::calcOpticalFlowPyrLK(other, ref, fwd, back, st2, err, cv::Size(21, 21), 5, term);
+    const Eigen::Isometry3d& T = p.T_ref_frame[static_cast<std::size_t>(j)];
+    for (std::size_t i = 0; i < corners.size(); ++i) {
+      if (!st1[i] || !st2[i] || cv::norm(back[i] - corners[i]) > 0.5) continue;
+      const Eigen::Vector3d v = K_inv * Eigen::Vector3d(corners[i].x, corners[i].y, 1.0);
+      const Eigen::Vector3d vp = T.linear() * (K_inv * Eigen::Vector3d(fwd[i].x, fwd[i].y, 1.0));
+      const auto pt = TriangulateClosestApproach(v, vp, T.translation(), 0.2 * M_PI / 180.0);
+      if (pt && pt->z() > 0.0) depths.push_back(pt->z());
+    }
+  }
+  if (depths.size() < 10) return false;
+  std::sort(depths.begin(), depths.end());
+  *min_depth_m = depths[static_cast<std::size_t>(0.02 * (depths.size() - 1))];
+  *max_depth_m = depths[static_cast<std::size_t>(0.98 * (depths.size() - 1))];
+  return *max_depth_m > *min_depth_m;
+}
+
+void ResolveDepthRange(const PreparedScan& p, const DepthOptions& o, double* lo, double* hi) {
+  if (o.min_depth_m > 0.0) {
+    *lo = o.min_depth_m;
+    *hi = o.max_depth_m;
+    return;
+  }
+  if (EstimateDepthRange(p, lo, hi)) {
+    // Widen in inverse depth: rho in [rho_min / margin, rho_max * margin].
+    *hi *= o.range_margin;
+    *lo /= o.range_margin;
+  } else {
+    *lo = 0.2;
+    *hi = 20.0;
+  }
+}
+
+}  // namespace depth_internal
+
+DepthResult ReconstructDepth(const Scan& scan, const DepthOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("depth options: " + why);
+  const auto t0 = std::chrono::steady_clock::now();
+  DepthResult r;
+  r.method = options.method;
+  depth_internal::StageTimer timer(&r.timings);
+  const depth_internal::PreparedScan p = depth_internal::Prepare(scan);
+  timer.Mark("prepare");
+  if (options.method == DepthMethod::kThesis) {
+    depth_internal::ReconstructThesis(p, options, &r);
+  } else {
+    depth_internal::ReconstructFast(p, options, &r);
+  }
+  r.camera = p.camera;
+  r.points_base = DepthToPointsBase(r.depth_m, p.camera, scan.ref().T_base_camera);
+  timer.Mark("points");
+  r.valid_fraction = r.depth_m.empty() ? 0.0
+                                       : static_cast<double>(cv::countNonZero(r.depth_m > 0.0f)) /
+                                             static_cast<double>(r.depth_m.total());
+  r.total_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+}  // namespace armeye

@@ -1,0 +1,111 @@
+// armeye reconstruct <scan> --out <dir>: reference-view depth, confidence and base-frame cloud.
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+
+#include <opencv2/imgproc.hpp>
+
+#include "armeye/io/image_io.hpp"
+#include "armeye/io/json.hpp"
+#include "armeye/io/ply.hpp"
+#include "armeye/io/scan_io.hpp"
+#include "armeye/perception/depth.hpp"
+#include "command.hpp"
+
+namespace armeye::cli {
+namespace {
+
+struct ReconstructOptions {
+  std::string scan;
+  std::string out;
+  std::string method = "fast";
+  double min_depth_m = 0.0;
+  double max_depth_m = 0.0;
+  int max_views = DepthOptions{}.max_views;
+  bool json = false;
+};
+
+nlohmann::json Summary(const Scan& scan, const DepthResult& r, const std::filesystem::path& out) {
+  nlohmann::json timings = nlohmann::json::object();
+  for (const DepthStageTiming& t : r.timings) timings[t.stage] = t.seconds;
+  return {{"scan", scan.name},
+          {"method", ToString(r.method)},
+          {"frames", scan.frames.size()},
+          {"width", r.depth_m.cols},
+          {"height", r.depth_m.rows},
+          {"depth_range_m", {r.min_depth_m, r.max_depth_m}},
+          {"valid_fraction", r.valid_fraction},
+          {"timings_s", timings},
+          {"total_s", r.total_seconds},
+          {"out", out.string()},
+          {"files",
+           {"depth.png", "confidence.png", "cloud.ply", "depth_color.png", "reconstruct.json"}}};
+}
+
+void SetupReconstruct(CLI::App& app, Run& run) {
+  auto opt = std::make_shared<ReconstructOptions>();
+  app.add_option("scan", opt->scan, "Scan folder (or its scan.yaml)")->required();
+  app.add_option("--out", opt->out, "Output folder (created if missing)")->required();
+  app.add_option("--method", opt->method, "fast (default) or thesis")
+      ->check(CLI::IsMember({"fast", "thesis"}));
+  app.add_option("--min-depth", opt->min_depth_m, "Nearest depth searched, m (0 = automatic)");
+  app.add_option("--max-depth", opt->max_depth_m, "Farthest depth searched, m (0 = automatic)");
+  app.add_option("--max-views", opt->max_views, "fast: other views matched (0 = all)");
+  app.add_flag("--json", opt->json, "Print one JSON object");
+  app.footer(
+      "Writes depth.png (uint16 in the scan's depth_unit_m, 0 = none), confidence.png (8-bit, "
+      "255 = 1), cloud.ply (base frame, colour), depth_color.png and reconstruct.json.\n"
+      "Example: armeye reconstruct ../shared/data/holo-000-dev/scans/ref010 --out /tmp/ref010");
+  run = [opt] {
+    const Scan scan = ReadScan(opt->scan);
+    DepthOptions o;
+    ParseDepthMethod(opt->method, &o.method);
+    o.min_depth_m = opt->min_depth_m;
+    o.max_depth_m = opt->max_depth_m;
+    o.max_views = opt->max_views;
+    std::string why;
+    if (!o.IsValid(&why)) throw std::runtime_error("reconstruct: " + why);
+    DepthResult r;
+    try {
+      r = ReconstructDepth(scan, o);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(opt->scan + ": " + e.what());
+    }
+    const std::filesystem::path out(opt->out);
+    std::error_code ec;
+    std::filesystem::create_directories(out, ec);
+    if (ec) throw std::runtime_error(out.string() + ": cannot create the folder: " + ec.message());
+    WriteDepthPng(out / "depth.png", r.depth_m, scan.depth_unit_m);
+    cv::Mat conf8;
+    r.confidence.convertTo(conf8, CV_8U, 255.0);
+    WriteImage(out / "confidence.png", conf8);
+    const cv::Mat colour = scan.camera.UndistortImage(scan.ref().image);
+    WritePly(out / "cloud.ply", OrganizedToCloud(r.points_base, colour));
+    WriteImage(out / "depth_color.png", ColorizeDepth(r.depth_m));
+    const nlohmann::json j = Summary(scan, r, out);
+    WriteJsonFile(out / "reconstruct.json", j);
+    if (opt->json) {
+      PrintJson(j);
+      return 0;
+    }
+    std::cout << std::fixed << std::setprecision(3) << scan.name << ": " << ToString(r.method)
+              << " depth of " << r.depth_m.cols << "x" << r.depth_m.rows << " from "
+              << scan.frames.size() << " frames in " << r.total_seconds << " s, "
+              << std::setprecision(1) << 100.0 * r.valid_fraction << "% valid, range "
+              << std::setprecision(3) << r.min_depth_m << "-" << r.max_depth_m << " m\n";
+    for (const DepthStageTiming& t : r.timings)
+      std::cout << "  " << std::left << std::setw(18) << t.stage << std::right
+                << std::setprecision(1) << 1e3 * t.seconds << " ms\n";
+    std::cout << "wrote " << out.string()
+              << "/{depth.png,confidence.png,cloud.ply,depth_color.png}\n";
+    return 0;
+  };
+}
+
+}  // namespace
+
+ARMEYE_COMMAND("reconstruct", "Depth of the reference view from the posed images of a scan",
+               SetupReconstruct);
+
+}  // namespace armeye::cli
