@@ -89,67 +89,81 @@ std::vector<ViewGeometry> Geometry(const PreparedScan& p, const Level& level,
   return g;
 }
 
+/// The rows [y0, y1) of SweepCosts. Compiled for popcnt as well as the baseline ISA; the
+/// loader picks the version the CPU supports.
+__attribute__((target_clones("popcnt", "default"))) void SweepRows(
+    const CensusImage& ref, const std::vector<ViewGeometry>& views, const cv::Mat& base, float rho0,
+    float step, int D, int best_k, int y0, int y1, std::uint16_t* C) {
+  const int W = ref.width;
+  const int V = static_cast<int>(views.size());
+  std::vector<std::uint8_t> cost(static_cast<std::size_t>(D) * V);  // [k][v], 255 = unseen
+  for (int y = y0; y < y1; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const std::uint64_t r = ref.code[static_cast<std::size_t>(y) * W + x];
+      const float b0 = base.empty() ? rho0 : base.at<float>(y, x);
+      for (int v = 0; v < V; ++v) {
+        const ViewGeometry& g = views[static_cast<std::size_t>(v)];
+        const float ax = g.M(0, 0) * x + g.M(0, 1) * y + g.M(0, 2);
+        const float ay = g.M(1, 0) * x + g.M(1, 1) * y + g.M(1, 2);
+        const float az = g.M(2, 0) * x + g.M(2, 1) * y + g.M(2, 2);
+        const CensusImage& cj = *g.census;
+        const float wmax = static_cast<float>(cj.width) - 0.5f;
+        const float hmax = static_cast<float>(cj.height) - 0.5f;
+        const std::uint64_t* codes = cj.code.data();
+        for (int k = 0; k < D; ++k) {
+          const float rho = b0 + static_cast<float>(k) * step;
+          const float z = az + rho * g.b.z();
+          std::uint8_t c = 255;
+          if (z > 1e-6f) {
+            const float inv = 1.0f / z;
+            const float u = (ax + rho * g.b.x()) * inv + 0.5f;
+            const float w = (ay + rho * g.b.y()) * inv + 0.5f;
+            if (u >= 0.0f && w >= 0.0f && u < wmax + 0.5f && w < hmax + 0.5f) {
+              const std::size_t idx = static_cast<std::size_t>(static_cast<int>(w)) * cj.width +
+                                      static_cast<std::size_t>(static_cast<int>(u));
+              c = static_cast<std::uint8_t>(__builtin_popcountll(r ^ codes[idx]));
+            }
+          }
+          cost[static_cast<std::size_t>(k) * V + v] = c;
+        }
+      }
+      std::uint16_t* out = C + (static_cast<std::size_t>(y) * W + x) * D;
+      for (int k = 0; k < D; ++k) {
+        const std::uint8_t* cv = &cost[static_cast<std::size_t>(k) * V];
+        std::array<std::uint8_t, kMaxViews> best;
+        int n = 0;
+        for (int v = 0; v < V; ++v) {
+          if (cv[v] == 255) continue;
+          int i = n++;  // insertion into the sorted list of the n smallest so far
+          while (i > 0 && best[static_cast<std::size_t>(i - 1)] > cv[v]) {
+            best[static_cast<std::size_t>(i)] = best[static_cast<std::size_t>(i - 1)];
+            --i;
+          }
+          best[static_cast<std::size_t>(i)] = cv[v];
+        }
+        int value = static_cast<int>(kNoViewCost * kCostScale);
+        if (n > 0) {
+          const int m = std::min(n, best_k);
+          int sum = 0;
+          for (int i = 0; i < m; ++i) sum += best[static_cast<std::size_t>(i)];
+          value = (sum * kCostScale + m / 2) / m;
+        }
+        out[k] = static_cast<std::uint16_t>(value);
+      }
+    }
+  }
+}
+
 /// Matching costs C[(y W + x) D + k] (uint16, kCostScale x mean of the best_k view Hamming
-/// distances) for rho = base(x, y) + k step, k = 0..D-1. base is a CV_32F map or, when empty,
-/// the constant rho0.
+/// distances; kNoViewCost where no view sees the point) for rho = base(x, y) + k step,
+/// k = 0..D-1. base is a CV_32F map or, when empty, the constant rho0.
 std::vector<std::uint16_t> SweepCosts(const Level& level, const std::vector<ViewGeometry>& views,
                                       const cv::Mat& base, float rho0, float step, int D,
                                       int best_k) {
   const int W = level.camera.width, H = level.camera.height;
-  const CensusImage& ref = level.census[0];  // filled by the caller: slot 0 = reference
   std::vector<std::uint16_t> C(static_cast<std::size_t>(W) * H * D);
-  const int V = static_cast<int>(views.size());
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
-    std::vector<float> per_view(static_cast<std::size_t>(V) * D);
-    std::vector<std::uint8_t> seen(static_cast<std::size_t>(V) * D);
-    for (int y = rows.start; y < rows.end; ++y) {
-      for (int x = 0; x < W; ++x) {
-        const std::uint64_t r = ref.code[static_cast<std::size_t>(y) * W + x];
-        const float b0 = base.empty() ? rho0 : base.at<float>(y, x);
-        for (int v = 0; v < V; ++v) {
-          const ViewGeometry& g = views[static_cast<std::size_t>(v)];
-          const Eigen::Vector3f a =
-              g.M * Eigen::Vector3f(static_cast<float>(x), static_cast<float>(y), 1.0f);
-          const CensusImage& cj = *g.census;
-          for (int k = 0; k < D; ++k) {
-            const float rho = b0 + static_cast<float>(k) * step;
-            const float z = a.z() + rho * g.b.z();
-            const std::size_t idx = static_cast<std::size_t>(v) * D + k;
-            seen[idx] = 0;
-            if (!(z > 1e-6f)) continue;
-            const float inv = 1.0f / z;
-            const int u = static_cast<int>(std::floor((a.x() + rho * g.b.x()) * inv + 0.5f));
-            const int w = static_cast<int>(std::floor((a.y() + rho * g.b.y()) * inv + 0.5f));
-            if (u < 0 || w < 0 || u >= cj.width || w >= cj.height) continue;
-            per_view[idx] = static_cast<float>(
-                __builtin_popcountll(r ^ cj.code[static_cast<std::size_t>(w) * cj.width + u]));
-            seen[idx] = 1;
-          }
-        }
-        std::uint16_t* out = &C[(static_cast<std::size_t>(y) * W + x) * D];
-        for (int k = 0; k < D; ++k) {
-          std::array<float, kMaxViews> best;
-          int n = 0;
-          for (int v = 0; v < V; ++v) {
-            const std::size_t idx = static_cast<std::size_t>(v) * D + k;
-            if (!seen[idx]) continue;
-            // Insertion into the sorted list of the n smallest so far (n <= V <= kMaxViews).
-            int i = n++;
-            while (i > 0 && best[static_cast<std::size_t>(i - 1)] > per_view[idx]) {
-              best[static_cast<std::size_t>(i)] = best[static_cast<std::size_t>(i - 1)];
-              --i;
-            }
-            best[static_cast<std::size_t>(i)] = per_view[idx];
-          }
-          float cost = kNoViewCost;
-          if (n > 0) {
-            const int m = std::min(n, best_k);
-            cost = std::accumulate(best.begin(), best.begin() + m, 0.0f) / static_cast<float>(m);
-          }
-          out[k] = static_cast<std::uint16_t>(std::lround(cost * kCostScale));
-        }
-      }
-    }
+    SweepRows(level.census[0], views, base, rho0, step, D, best_k, rows.start, rows.end, C.data());
   });
   return C;
 }
@@ -159,79 +173,91 @@ std::vector<std::uint16_t> SweepCosts(const Level& level, const std::vector<View
 /// L_r(p-r, d+-1) + P1, min_k L_r(p-r, k) + P2') - min_k L_r(p-r, k), where P2' shrinks across
 /// intensity edges of the reference image. The forward (top-down) and backward (bottom-up) four
 /// paths run as two parallel tasks.
-std::vector<std::uint16_t> Sgm(const std::vector<std::uint16_t>& C, const cv::Mat& gray, int W,
+/// One path step for all D labels: L = c + min(Lp, Lp -+ 1 + P1, min_p + p2) - min_p; returns
+/// min L. Lp is padded: Lp[-1] and Lp[D] hold a large value. Written for auto-vectorisation.
+inline std::int16_t PathStep(const std::int16_t* c, const std::int16_t* Lp, std::int16_t min_p,
+                             std::int16_t p1, std::int16_t p2, int D, std::int16_t* L) {
+  const std::int16_t jump = static_cast<std::int16_t>(min_p + p2);
+  std::int16_t mn = std::numeric_limits<std::int16_t>::max();
+  for (int d = 0; d < D; ++d) {
+    const std::int16_t near = static_cast<std::int16_t>(std::min(Lp[d - 1], Lp[d + 1]) + p1);
+    const std::int16_t best = std::min(std::min(Lp[d], near), jump);
+    L[d] = static_cast<std::int16_t>(c[d] + best - min_p);
+    mn = std::min(mn, L[d]);
+  }
+  return mn;
+}
+
+std::vector<std::uint16_t> Sgm(const std::vector<std::uint16_t>& C_in, const cv::Mat& gray, int W,
                                int H, int D, int P1, int P2) {
-  std::vector<std::uint16_t> S_fwd(C.size()), S_bwd(C.size());
+  // Costs are < 2^15 (kCostScale * 48), so the volume is read as int16.
+  const std::int16_t* C = reinterpret_cast<const std::int16_t*>(C_in.data());
+  std::vector<std::uint16_t> S_fwd(C_in.size()), S_bwd(C_in.size());
+  const std::int16_t p1 = static_cast<std::int16_t>(P1);
+  constexpr std::int16_t kPad = 16000;
   auto pass = [&](bool forward, std::vector<std::uint16_t>& S) {
-    // Directions relative to the scan: horizontal (previous pixel in this row), and three from the
-    // previous row: diagonal behind, straight, diagonal ahead.
+    // Four paths per pass: the horizontal one along the scan, and three from the previous row
+    // (predecessor columns x + dir, x, x - dir).
     const int dir = forward ? 1 : -1;
-    std::vector<std::int32_t> prev_rows[3], cur_rows[3];
-    std::vector<std::int32_t> prev_min[3], cur_min[3];
+    const std::size_t stride = static_cast<std::size_t>(D) + 2;
+    std::vector<std::int16_t> prev[3], cur[3];
+    std::vector<std::int16_t> prev_min[3], cur_min[3];
     for (int r = 0; r < 3; ++r) {
-      prev_rows[r].assign(static_cast<std::size_t>(W) * D, 0);
-      cur_rows[r].assign(static_cast<std::size_t>(W) * D, 0);
+      prev[r].assign(stride * W, kPad);
+      cur[r].assign(stride * W, kPad);
       prev_min[r].assign(static_cast<std::size_t>(W), 0);
       cur_min[r].assign(static_cast<std::size_t>(W), 0);
     }
-    std::vector<std::int32_t> Lh(static_cast<std::size_t>(D)), Lh_new(static_cast<std::size_t>(D));
-    auto update = [&](const std::uint16_t* c, const std::int32_t* Lp, std::int32_t min_p, int p2,
-                      std::int32_t* L) {
-      std::int32_t mn = std::numeric_limits<std::int32_t>::max();
-      for (int d = 0; d < D; ++d) {
-        std::int32_t best = std::min(Lp[d], min_p + p2);
-        if (d > 0) best = std::min(best, Lp[d - 1] + P1);
-        if (d + 1 < D) best = std::min(best, Lp[d + 1] + P1);
-        L[d] = c[d] + best - min_p;
-        mn = std::min(mn, L[d]);
-      }
-      return mn;
-    };
-    auto p2_at = [&](int x0, int y0, int x1, int y1) {
-      const int di = std::abs(static_cast<int>(gray.at<std::uint8_t>(y0, x0)) -
-                              static_cast<int>(gray.at<std::uint8_t>(y1, x1)));
-      return std::max(P1 + 1, P2 * 16 / (16 + di));
+    std::vector<std::int16_t> h0(stride, kPad), h1(stride, kPad);
+    std::int16_t* Lh = h0.data() + 1;
+    std::int16_t* Lh_new = h1.data() + 1;
+    auto p2_between = [&](std::uint8_t a, std::uint8_t b) {
+      const int di = std::abs(static_cast<int>(a) - static_cast<int>(b));
+      return static_cast<std::int16_t>(std::max(P1 + 1, P2 * 16 / (16 + di)));
     };
     for (int step = 0; step < H; ++step) {
       const int y = forward ? step : H - 1 - step;
       const int yp = y - dir;
       const bool has_prev_row = yp >= 0 && yp < H;
-      std::int32_t min_h = 0;
+      const std::uint8_t* g = gray.ptr<std::uint8_t>(y);
+      const std::uint8_t* gp = has_prev_row ? gray.ptr<std::uint8_t>(yp) : nullptr;
+      std::int16_t min_h = 0;
       for (int s = 0; s < W; ++s) {
         const int x = forward ? s : W - 1 - s;
-        const std::uint16_t* c = &C[(static_cast<std::size_t>(y) * W + x) * D];
+        const std::int16_t* c = C + (static_cast<std::size_t>(y) * W + x) * D;
         std::uint16_t* out = &S[(static_cast<std::size_t>(y) * W + x) * D];
-        // Horizontal path.
         if (s == 0) {
-          for (int d = 0; d < D; ++d) Lh_new[static_cast<std::size_t>(d)] = c[d];
-          min_h = *std::min_element(Lh_new.begin(), Lh_new.end());
+          min_h = std::numeric_limits<std::int16_t>::max();
+          for (int d = 0; d < D; ++d) {
+            Lh_new[d] = c[d];
+            min_h = std::min(min_h, c[d]);
+          }
         } else {
-          min_h = update(c, Lh.data(), min_h, p2_at(x, y, x - dir, y), Lh_new.data());
+          min_h = PathStep(c, Lh, min_h, p1, p2_between(g[x], g[x - dir]), D, Lh_new);
         }
         std::swap(Lh, Lh_new);
-        for (int d = 0; d < D; ++d)
-          out[d] = static_cast<std::uint16_t>(Lh[static_cast<std::size_t>(d)]);
-        // Paths from the previous row: predecessor columns x - dir, x, x + dir.
+        for (int d = 0; d < D; ++d) out[d] = static_cast<std::uint16_t>(Lh[d]);
         for (int r = 0; r < 3; ++r) {
-          const int xp = x + (r - 1) * dir * -1;
-          std::int32_t* L = &cur_rows[r][static_cast<std::size_t>(x) * D];
+          const int xp = x + (1 - r) * dir;
+          std::int16_t* L = cur[r].data() + stride * x + 1;
+          std::int16_t mn;
           if (!has_prev_row || xp < 0 || xp >= W) {
-            std::int32_t mn = std::numeric_limits<std::int32_t>::max();
+            mn = std::numeric_limits<std::int16_t>::max();
             for (int d = 0; d < D; ++d) {
               L[d] = c[d];
-              mn = std::min(mn, L[d]);
+              mn = std::min(mn, c[d]);
             }
-            cur_min[r][static_cast<std::size_t>(x)] = mn;
           } else {
-            cur_min[r][static_cast<std::size_t>(x)] =
-                update(c, &prev_rows[r][static_cast<std::size_t>(xp) * D],
-                       prev_min[r][static_cast<std::size_t>(xp)], p2_at(x, y, xp, yp), L);
+            mn = PathStep(c, prev[r].data() + stride * xp + 1,
+                          prev_min[r][static_cast<std::size_t>(xp)], p1, p2_between(g[x], gp[xp]),
+                          D, L);
           }
+          cur_min[r][static_cast<std::size_t>(x)] = mn;
           for (int d = 0; d < D; ++d) out[d] = static_cast<std::uint16_t>(out[d] + L[d]);
         }
       }
       for (int r = 0; r < 3; ++r) {
-        std::swap(prev_rows[r], cur_rows[r]);
+        std::swap(prev[r], cur[r]);
         std::swap(prev_min[r], cur_min[r]);
       }
     }
@@ -240,7 +266,7 @@ std::vector<std::uint16_t> Sgm(const std::vector<std::uint16_t>& C, const cv::Ma
     for (int i = range.start; i < range.end; ++i) pass(i == 0, i == 0 ? S_fwd : S_bwd);
   });
   for (std::size_t i = 0; i < S_fwd.size(); ++i)
-    S_fwd[i] = static_cast<std::uint16_t>(std::min<int>(65535, S_fwd[i] + S_bwd[i]));
+    S_fwd[i] = static_cast<std::uint16_t>(S_fwd[i] + S_bwd[i]);
   return S_fwd;
 }
 
@@ -369,7 +395,7 @@ void RefineLevel(const PreparedScan& p, const Level& level, const std::vector<in
   constexpr int R = 3, D = 2 * R + 1;
   const int W = level.camera.width, H = level.camera.height;
   cv::Mat up_rho, up_conf;
-  cv::resize(*rho, up_rho, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
+  cv::resize(*rho, up_rho, cv::Size(W, H), 0, 0, cv::INTER_NEAREST);
   cv::resize(*conf, up_conf, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
   std::vector<ViewGeometry> g = Geometry(p, level, views);
   for (std::size_t i = 0; i < g.size(); ++i)
@@ -534,10 +560,9 @@ void ReconstructFast(const PreparedScan& p, const DepthOptions& o, DepthResult* 
   for (int l = plan.level - 1; l >= 0; --l) {
     step *= 0.5;
     const Level& level = levels[static_cast<std::size_t>(l)];
+    RefineLevel(p, level, views, step, best_k, &rho, &conf);
     cv::resize(valid_f, valid_f, cv::Size(level.camera.width, level.camera.height), 0, 0,
                cv::INTER_NEAREST);
-    conf = conf.mul(valid_f);
-    RefineLevel(p, level, views, step, best_k, &rho, &conf);
   }
   if (plan.level > 0) timer.Mark("refine");
   cv::medianBlur(rho, rho, 3);

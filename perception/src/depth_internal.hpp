@@ -50,6 +50,8 @@ class StageTimer {
     out_->push_back({stage, std::chrono::duration<double>(now - last_).count()});
     last_ = now;
   }
+  /// Starts the next stage now (time since the last mark is not counted).
+  void Restart() { last_ = std::chrono::steady_clock::now(); }
 
  private:
   std::vector<DepthStageTiming>* out_;
@@ -62,7 +64,7 @@ void ReconstructFast(const PreparedScan& prepared, const DepthOptions& options, 
 void ReconstructThesis(const PreparedScan& prepared, const DepthOptions& options, DepthResult* out);
 
 /// Resolves the search range: the options' when given, otherwise estimated and widened by
-/// options.range_margin in inverse depth, otherwise a broad default [0.2, 20] m.
+/// options.range_margin_near/far, otherwise a broad default [0.2, 20] m.
 void ResolveDepthRange(const PreparedScan& prepared, const DepthOptions& options,
                        double* min_depth_m, double* max_depth_m);
 

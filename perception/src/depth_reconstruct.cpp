@@ -36,8 +36,10 @@ bool DepthOptions::IsValid(std::string* error) const {
       !(min_depth_m > 0.0 && max_depth_m > min_depth_m && std::isfinite(max_depth_m)))
     why << "depth range: need 0 < min_depth_m < max_depth_m (or both 0 for automatic), got "
         << min_depth_m << " and " << max_depth_m;
-  else if (!(range_margin >= 1.0 && range_margin <= 10.0))
-    why << "range_margin must be in [1, 10], got " << range_margin;
+  else if (!(range_margin_near >= 1.0 && range_margin_near <= 10.0 && range_margin_far >= 1.0 &&
+             range_margin_far <= 10.0))
+    why << "range margins must be in [1, 10], got " << range_margin_near << " and "
+        << range_margin_far;
   else if (max_planes < 8 || max_planes > 1024)
     why << "max_planes must be in [8, 1024], got " << max_planes;
   else if (!(max_sweep_evaluations >= 1e5))
@@ -193,8 +195,8 @@ void ResolveDepthRange(const PreparedScan& p, const DepthOptions& o, double* lo,
   }
   if (EstimateDepthRange(p, lo, hi)) {
     // Widen in inverse depth: rho in [rho_min / margin, rho_max * margin].
-    *hi *= o.range_margin;
-    *lo /= o.range_margin;
+    *hi *= o.range_margin_far;
+    *lo /= o.range_margin_near;
   } else {
     *lo = 0.2;
     *hi = 20.0;
@@ -217,6 +219,7 @@ DepthResult ReconstructDepth(const Scan& scan, const DepthOptions& options) {
   } else {
     depth_internal::ReconstructFast(p, options, &r);
   }
+  timer.Restart();
   r.camera = p.camera;
   r.points_base = DepthToPointsBase(r.depth_m, p.camera, scan.ref().T_base_camera);
   timer.Mark("points");

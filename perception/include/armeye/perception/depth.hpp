@@ -47,15 +47,17 @@ struct DepthOptions {
   /// scan by triangulating tracked features (widened by range_margin); otherwise 0 < min < max.
   double min_depth_m = 0.0;
   double max_depth_m = 0.0;
-  /// Factor by which an estimated range is widened on each side (in inverse depth), >= 1.
-  double range_margin = 1.3;
+  /// Factors by which an estimated range is widened (min / near, max * far), >= 1. The near side
+  /// gets more: untextured near surfaces (doors, walls) give no features to track.
+  double range_margin_near = 2.0;
+  double range_margin_far = 1.5;
 
   // --- kFast ---
   /// Largest number of depth planes swept on the coarsest level. The sweep starts on the finest
   /// pyramid level whose pixels x planes x views fits max_sweep_evaluations (with one plane step
   /// moving the widest-baseline view by about one pixel there), then refines level by level.
   int max_planes = 256;
-  double max_sweep_evaluations = 40e6;
+  double max_sweep_evaluations = 64e6;
   /// Most pyramid levels below full resolution the sweep may start on (0 = full resolution only).
   int max_pyramid_levels = 3;
   /// Number of other views used (evenly spread over the baseline range, always including the
