@@ -18,10 +18,14 @@
 namespace armeye::depth_internal {
 namespace {
 
-constexpr int kCensusRadius = 3;      // 7x7 window, 48 bits
-constexpr int kCostScale = 4;         // cost = kCostScale * mean Hamming distance
-constexpr int kMaxViews = 32;         // views fused per pixel
-constexpr float kNoViewCost = 24.0f;  // mean Hamming when no view sees the point (chance level)
+constexpr int kCensusRadius = 3;  // 7x7 window, 48 bits
+constexpr int kCostScale = 4;     // cost = kCostScale * mean Hamming distance
+constexpr int kMaxViews = 32;     // views fused per pixel
+constexpr float kNoViewCost = 24.0f;
+constexpr float kFlatContrast = 0.3f;  // 7x7 intensity std (8-bit) below which nothing matches
+constexpr float kTexturedContrast =
+    1.2f;  // ... above kFlatContrast + this, full confidence  // mean Hamming when no view sees the
+           // point (chance level)
 
 /// A census-transformed image: bit i of a pixel is set when neighbour i is darker than the centre.
 struct CensusImage {
@@ -141,13 +145,12 @@ __attribute__((target_clones("popcnt", "default"))) void SweepRows(
           }
           best[static_cast<std::size_t>(i)] = cv[v];
         }
-        int value = static_cast<int>(kNoViewCost * kCostScale);
-        if (n > 0) {
-          const int m = std::min(n, best_k);
-          int sum = 0;
-          for (int i = 0; i < m; ++i) sum += best[static_cast<std::size_t>(i)];
-          value = (sum * kCostScale + m / 2) / m;
-        }
+        // Views that do not see the point count as chance-level matches, so hypotheses that
+        // leave the other images are not favoured over ones that stay inside them.
+        const int m = std::min(n, best_k);
+        int sum = static_cast<int>(kNoViewCost) * (best_k - m);
+        for (int i = 0; i < m; ++i) sum += best[static_cast<std::size_t>(i)];
+        const int value = (sum * kCostScale + best_k / 2) / best_k;
         out[k] = static_cast<std::uint16_t>(value);
       }
     }
@@ -299,7 +302,7 @@ void WinnerTakeAll(const std::vector<T>& S, int W, int H, int D, cv::Mat* index,
         const double uniq = std::isfinite(second) ? (second - c) / std::max(c, 1.0) : 1.0;
         const double curv = curvature / std::max(c, 1.0);
         double q = std::min(1.0, uniq / 0.15) * std::min(1.0, 0.25 + curv / 0.05);
-        if (best == 0 || best == D - 1) q *= 0.25;  // at the end of the searched range
+        if (best == 0 || best == D - 1) q = 0.0;  // at an end of the range: out of it, or lost
         index->at<float>(y, x) = static_cast<float>(best + offset);
         conf->at<float>(y, x) = static_cast<float>(std::clamp(q, 0.0, 1.0));
       }
@@ -386,6 +389,17 @@ void CoarseSweep(const PreparedScan& p, const Level& level, const std::vector<in
   cv::Mat index;
   WinnerTakeAll(S, W, H, D, &index, conf);
   *rho = index * plan.step + plan.rho_min;
+  // Untextured pixels: census bits there are sensor noise and the aggregated winner is only a
+  // guess propagated from elsewhere; confidence falls with the local contrast.
+  cv::Mat gf, mean, sq;
+  level.ref_gray.convertTo(gf, CV_32F);
+  const cv::Size win(2 * kCensusRadius + 1, 2 * kCensusRadius + 1);
+  cv::boxFilter(gf, mean, CV_32F, win);
+  cv::boxFilter(gf.mul(gf), sq, CV_32F, win);
+  cv::Mat var = cv::max(sq - mean.mul(mean), 0.0f), sd;
+  cv::sqrt(var, sd);
+  cv::Mat texture = cv::min(cv::max((sd - kFlatContrast) / kTexturedContrast, 0.0f), 1.0f);
+  *conf = conf->mul(texture);
 }
 
 /// Refines an inverse-depth map on a finer level: a band of 2R+1 hypotheses around the upsampled
