@@ -1,0 +1,143 @@
+// Door handle localization of unknown shape (thesis chapter 2.3).
+//
+// The method needs no model of the handle: it finds the door and every structure around the
+// handle and removes them. The door is the dominant vertical plane (RANSAC on the x-y projection),
+// every point is clustered by its offset along the door normal (1-D mean shift), clusters are split
+// into 8-connected image components, components touching both the top and the bottom of the image
+// (door, frame, walls) are removed, and the largest remaining one is the handle, which gets the box
+// of eqs. 2.12-2.15.
+//
+// Input: an organized cloud in the base frame (CV_32FC3, metres, z up, NaN where depth is
+// unknown; DepthToPointsBase gives it from a depth map) and the camera centre in the base frame.
+// Output: HandleResult: a status, the box (axes rows = long, second, door normal toward the
+// camera), the door normal, the handle pixel mask, and how sure the result is.
+//
+// Beyond the thesis, each switchable in HandleOptions: only clusters in front of the door can be
+// the handle; the top/bottom test uses the first and last image rows that hold points, with a
+// small margin, so an invalid border band of the depth map does not hide the door; candidate
+// components touching the handle in the image are merged into it (a lever's bar and its rose fall
+// in different clusters); the handle grows into the pixels around it that stand out of the door
+// plane (a rose within h of the door joins the door's cluster); outlier specks are cut off where
+// they join the handle across a 3-D jump; the door line is refined robustly.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "armeye/core/cloud.hpp"
+#include "armeye/perception/handle_steps.hpp"
+
+namespace armeye {
+
+/// Every parameter of the handle finder; the defaults are the thesis' where it gives one.
+struct HandleOptions {
+  DoorLineOptions door;
+  MeanShiftOptions mean_shift;
+  SpeckOptions specks;
+
+  /// Fewer finite points than this: status kEmptyInput.
+  int min_points = 100;
+  /// The door line must hold at least this fraction of the finite points: else kNoDoor.
+  double min_door_inlier_fraction = 0.1;
+  /// Clusters (and handle components) with fewer points than this do not count: noise.
+  int min_handle_points = 50;
+  /// A component "touches" the top (bottom) edge when it reaches within this fraction of the
+  /// image height of the first (last) image row that holds any point. 0 with a cloud valid to
+  /// its border is the thesis' exact test.
+  double edge_margin_fraction = 0.01;
+  /// Only clusters whose mode lies at least this far in front of the door cluster's mode may be
+  /// the handle (the handle sticks out toward the camera). Negative disables the test.
+  double min_handle_offset_m = 0.005;
+  /// Merge into the handle the candidate components (in front of the door, not through) that
+  /// touch it in the image: a lever's rose and bar fall in different clusters. Specks that come
+  /// along are cut off by `specks`.
+  bool merge_adjacent_components = true;
+  /// Grow the handle into neighbouring pixels of the door cluster that stand out of the door
+  /// plane by at least max(grow_min_offset_m, grow_sigmas * the door's depth noise), within
+  /// grow_max_distance_m (in the door plane) of the handle found so far: the rose or base of a
+  /// handle, which mean shift lumps with the door when it is within about h of it. Pixels of
+  /// other structures (walls, frames) are never taken.
+  bool grow_into_door = true;
+  double grow_min_offset_m = 0.003;
+  double grow_sigmas = 4.0;
+  double grow_max_distance_m = 0.03;
+  /// Cell of the grid on the box face parallel to the door used for fill_fraction.
+  double fill_cell_m = 0.002;
+
+  /// False with a sentence in *error when any value is out of range.
+  bool IsValid(std::string* error) const;
+
+  /// The thesis' method alone: one least-squares refinement on the inliers within t, the exact
+  /// top-and-bottom-row test, the largest remaining component whatever its offset, no merging,
+  /// growing or speck rejection.
+  static HandleOptions Thesis();
+};
+
+enum class HandleStatus {
+  kFound,          ///< a handle and its box
+  kEmptyInput,     ///< fewer than min_points finite points
+  kNoDoor,         ///< no vertical plane holds min_door_inlier_fraction of the points
+  kSingleCluster,  ///< one cluster only: the handle cannot be told from the door at this depth
+  kNoHandle,       ///< clusters exist, but every candidate component was removed or too small
+};
+
+/// "found", "empty_input", "no_door", "single_cluster", "no_handle".
+const char* ToString(HandleStatus status);
+
+/// How sure the result is (beyond the thesis).
+struct HandleConfidence {
+  int n_points = 0;  ///< handle points in the box
+  /// Distance along the door normal from the door cluster's mode to the handle cluster's mode.
+  double separation_m = 0.0;
+  /// Kernel density at the lowest point between the door and handle modes divided by the handle
+  /// mode's density: 0 = perfectly separated, 1 = no valley at all.
+  double valley_ratio = 1.0;
+  /// Fraction of fill_cell_m cells of the box face parallel to the door that hold a handle point.
+  double fill_fraction = 0.0;
+  double door_inlier_fraction = 0.0;  ///< RANSAC inliers / finite points
+  int n_speck_points = 0;             ///< points cut off as specks
+  int n_merged_components = 0;        ///< components merged into the largest one
+  int n_grown_points = 0;             ///< door-cluster points taken as the handle's base
+  double door_noise_m = 0.0;          ///< robust std of the door's residuals (DoorLine)
+};
+
+struct HandleTimings {
+  double door_ms = 0.0;        ///< step 1 (with gathering the finite points)
+  double mean_shift_ms = 0.0;  ///< step 2
+  double components_ms = 0.0;  ///< step 3 (with merging and specks)
+  double box_ms = 0.0;         ///< step 4 (with the confidence figures)
+};
+
+struct HandleResult {
+  HandleStatus status = HandleStatus::kEmptyInput;
+  std::string detail;  ///< one sentence on why, when not found
+  OrientedBox box;     ///< base frame; axes rows long, second, door normal toward the camera
+  /// Unit, horizontal, toward the camera; valid from kSingleCluster on (zero before).
+  Eigen::Vector3d door_normal_base = Eigen::Vector3d::Zero();
+  double door_offset_m = 0.0;  ///< the door plane is {p : door_normal_base . p = door_offset_m}
+  int n_points = 0;            ///< handle points (= confidence.n_points)
+  HandleConfidence confidence;
+  cv::Mat handle_mask;  ///< CV_8U, cloud size, 255 on handle pixels, all 0 unless found
+  cv::Mat cluster_ids;  ///< CV_32S, cloud size, mode index per pixel, -1 without a point
+  std::vector<double> cluster_offsets_m;  ///< mode offsets from the door plane, ascending
+  std::vector<int> cluster_counts;
+  int door_cluster = -1;
+  int handle_cluster = -1;
+  int n_finite_points = 0;
+  HandleTimings timings;
+
+  bool found() const { return status == HandleStatus::kFound; }
+};
+
+/// Localizes the door handle in an organized base-frame cloud (thesis 2.3, steps 1-4).
+/// `camera_position_base_m` orients the door normal toward the camera.
+/// Throws std::invalid_argument when points_base_m is neither empty nor CV_32FC3 or the options
+/// are invalid;
+/// every data-dependent failure (empty, all-NaN, no door, ...) is a status, never an exception.
+HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
+                        const HandleOptions& options = {});
+
+}  // namespace armeye

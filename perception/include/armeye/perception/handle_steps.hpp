@@ -1,0 +1,169 @@
+// The four steps of door handle localization (thesis 2.3), each usable and testable on its own.
+// armeye/perception/handle.hpp chains them into FindHandle; most callers want that instead.
+//
+//   1. FitDoorLine: RANSAC line on the x-y projection of the base-frame cloud (eqs. 2.7-2.8,
+//      iterations from eq. A.1), refined as the smallest eigenvector of the inliers' covariance
+//      (eqs. 2.9-2.10). The door plane is the vertical plane through that line.
+//   2. MeanShift1D: Gaussian-kernel mean shift on the points' offsets along the door normal
+//      (eq. 2.11, appendix B): seeds evenly spaced through the sorted values, every value between
+//      a seed and its mode joins that mode, the rest are shifted individually.
+//   3. LabelClusterComponents: 8-connected components of pixels of equal cluster id.
+//   4. FitHandleBox: the box of eqs. 2.12-2.15 around the handle points.
+// Plus the beyond-thesis RejectSpecks (3-D connectivity inside the handle component).
+//
+// All functions are pure, deterministic for a given seed, and safe to call concurrently.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "armeye/core/cloud.hpp"
+
+namespace armeye {
+
+// ---------------------------------------------------------------------------------------------
+// Step 1: the door line.
+
+/// RANSAC parameters of the door line fit (thesis 2.3, appendix A).
+struct DoorLineOptions {
+  double inlier_threshold_m = 0.01;   ///< t of eq. 2.7 (thesis: 1 cm)
+  double success_probability = 0.99;  ///< z of eq. A.1: chance that one sample is outlier-free
+  /// w of eq. A.1 assumed before any sample is scored; the iteration count k = ln(1-z)/ln(1-w^2)
+  /// is then lowered as better inlier ratios are observed (adaptive RANSAC).
+  double assumed_inlier_ratio = 0.2;
+  int max_iterations = 2000;  ///< hard cap on k
+  /// Least-squares refinements (eqs. 2.9-2.10) on the inliers. The thesis does one, on the
+  /// inliers within t.
+  int refine_iterations = 3;
+  /// Beyond the thesis: from the second refinement on, the inliers are re-selected within
+  /// refine_sigmas robust standard deviations (1.4826 MAD) of the previous fit's residuals,
+  /// clamped to [t / 10, t], so that a handle rose 1 cm out does not tilt the door. 0 keeps t.
+  double refine_sigmas = 3.0;
+  std::uint64_t seed = 0x5eed;  ///< random sampling is deterministic for a given seed
+
+  bool IsValid(std::string* error) const;
+};
+
+/// The door's trace in the horizontal x-y plane of the base frame.
+struct DoorLine {
+  Eigen::Vector2d point_m = Eigen::Vector2d::Zero();  ///< p_l: the inliers' centroid (eq. 2.10)
+  Eigen::Vector2d normal = Eigen::Vector2d::UnitX();  ///< unit; sign arbitrary (caller orients it)
+  int n_inliers = 0;   ///< within inlier_threshold_m of the refined line
+  int iterations = 0;  ///< RANSAC samples drawn
+  /// Robust standard deviation (1.4826 MAD) of the last refinement's inlier residuals: the
+  /// door's depth noise.
+  double residual_sigma_m = 0.0;
+};
+
+/// Eq. A.1: iterations so that with probability z at least one sample of `sample_size` points
+/// has no outlier when a fraction w of the data are inliers. Returns a value >= 1; huge counts
+/// are clamped to INT32_MAX.
+int RansacIterations(double success_probability, double inlier_ratio, int sample_size);
+
+/// Fits the door line to points in the x-y plane (metres). Returns false (line untouched) when
+/// there are fewer than 2 distinct points or no sample gives a line with 2 inliers.
+/// Throws std::invalid_argument when options are invalid.
+bool FitDoorLine(const std::vector<Eigen::Vector2f>& points_xy_m, const DoorLineOptions& options,
+                 DoorLine* line);
+
+// ---------------------------------------------------------------------------------------------
+// Step 2: 1-D mean shift.
+
+/// Mean shift of eq. 2.11. The kernel is the thesis' Gaussian exp(-(y - x)^2 / h^2) (the printed
+/// exponent lacks its minus sign), truncated at
+/// `support_bandwidths` * h (at 4 h a point's weight is e^-16 = 1e-7 of the centre's). Values are
+/// binned at `bin_bandwidths` * h and the kernel sums are convolved once onto that grid, so a
+/// mean shift step costs O(1) whatever the number of points; with the default h/20 bins the
+/// modes agree with the exact (unbinned, untruncated) iteration to within 0.01 mm at h = 1 cm
+/// (unit test MeanShift1D.FindsThreeKnownModesAndLabelsTheirPoints).
+struct MeanShiftOptions {
+  double bandwidth_m = 0.01;  ///< h (thesis: 1 cm)
+  int n_seeds = 1000;         ///< evenly spaced starting points (thesis: 1000)
+  double support_bandwidths = 4.0;
+  double bin_bandwidths = 0.05;
+  double convergence_m = 1e-7;  ///< stop when a step is shorter than this
+  int max_iterations = 1000;    ///< per trajectory
+  /// Trajectories ending closer than merge_bandwidths * h share a mode (the thesis' "converge to
+  /// a cluster center close to each other").
+  double merge_bandwidths = 0.1;
+  int max_bins = 1 << 21;  ///< the bin grows when the value range would need more bins
+
+  bool IsValid(std::string* error) const;
+};
+
+struct MeanShiftResult {
+  std::vector<double> modes_m;       ///< cluster centres, ascending
+  std::vector<int> counts;           ///< values per mode
+  std::vector<double> mode_density;  ///< kernel sum (in points) at each mode
+  /// valley_density[i]: lowest kernel sum between modes i and i + 1 (size = modes - 1).
+  std::vector<double> valley_density;
+  std::vector<int> labels;  ///< per input value: index into modes_m
+  int n_seeds = 0;          ///< trajectories started from seeds
+  int n_seed_assigned = 0;  ///< values assigned by lying between a seed and its mode
+  int n_individual = 0;     ///< values shifted individually
+  double bin_m = 0.0;       ///< histogram bin actually used
+
+  /// Lowest kernel sum between modes a and b (indices, any order); the mode's own when a == b.
+  double LowestDensityBetween(int a, int b) const;
+};
+
+/// Clusters 1-D values (metres, all finite). Empty input gives an empty result.
+/// Throws std::invalid_argument when options are invalid or a value is not finite.
+MeanShiftResult MeanShift1D(const std::vector<float>& values_m, const MeanShiftOptions& options);
+
+// ---------------------------------------------------------------------------------------------
+// Step 3: connected components.
+
+struct ComponentStats {
+  int cluster = -1;  ///< the cluster id all its pixels share
+  int n_pixels = 0;
+  int min_row = 0, max_row = 0, min_col = 0, max_col = 0;  ///< bounding rectangle, inclusive
+};
+
+/// 8-connected components of `cluster_ids` (CV_32S; pixels < 0 belong to no cluster), two
+/// pixels joining when their ids are equal. Writes component ids (CV_32S, -1 where the cluster
+/// id is < 0, else 0..n-1 in raster order of first pixel) and per-component stats; returns n.
+int LabelClusterComponents(const cv::Mat& cluster_ids, cv::Mat* component_ids,
+                           std::vector<ComponentStats>* stats);
+
+// ---------------------------------------------------------------------------------------------
+// Step 4: the box.
+
+/// The handle box of eqs. 2.12-2.15: the points are expressed in the door frame D (first axis
+/// up x n, second axis up), the long axis is the largest principal component of their 2-D
+/// projection, the box's top face is parallel to the door and the box encloses every point,
+/// from the door plane (n . p = door_offset_m) out to the farthest point (and behind the plane
+/// as far as any point lies behind it).
+/// `door_normal_base` must be horizontal and unit (throws std::invalid_argument otherwise); it
+/// becomes the third axis. Axes rows: long, second, normal; right-handed. Empty input gives a
+/// zero box at the origin.
+OrientedBox FitHandleBox(const std::vector<Eigen::Vector3f>& handle_points_base_m,
+                         const Eigen::Vector3d& door_normal_base, double door_offset_m);
+
+// ---------------------------------------------------------------------------------------------
+// Beyond the thesis: specks.
+
+/// Outlier specks that the image neighbourhood glues to the handle (thesis figure 2.10(a),(e)).
+struct SpeckOptions {
+  bool enabled = true;
+  /// Two 8-neighbouring handle pixels stay connected when their points are at most this far
+  /// apart in 3-D; depth outliers sit behind such a jump.
+  double max_jump_m = 0.005;
+  /// Pieces with fewer points than this fraction of the largest piece are specks. Connectivity,
+  /// not shape, decides, so a lever one pixel wide survives.
+  double min_piece_fraction = 0.1;
+
+  bool IsValid(std::string* error) const;
+};
+
+/// Splits the non-zero pixels of `mask` (CV_8U, size of `points_base_m`) into pieces connected
+/// in 3-D and returns the mask (CV_8U, 0/255) of the pieces kept; *n_removed counts the rest.
+/// Pixels whose point is not finite are dropped. Returns `mask` unchanged (as 0/255) when disabled.
+cv::Mat RejectSpecks(const cv::Mat& points_base_m, const cv::Mat& mask, const SpeckOptions& options,
+                     int* n_removed);
+
+}  // namespace armeye

@@ -1,0 +1,321 @@
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "armeye/perception/handle.hpp"
+#include "handle_components.hpp"
+
+namespace armeye {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+bool Fail(std::string* error, const std::string& why) {
+  if (error) *error = why;
+  return false;
+}
+
+// Fraction of fill_cell_m cells of the box's face parallel to the door that hold a point.
+double FillFraction(const OrientedBox& box, const std::vector<Eigen::Vector3f>& points,
+                    double cell_m) {
+  if (points.empty()) return 0.0;
+  constexpr int kMaxCells = 512;
+  const double a = std::max(box.size_m.x(), 1e-9), b = std::max(box.size_m.y(), 1e-9);
+  const int na = std::clamp(static_cast<int>(std::ceil(a / cell_m)), 1, kMaxCells);
+  const int nb = std::clamp(static_cast<int>(std::ceil(b / cell_m)), 1, kMaxCells);
+  std::vector<char> hit(static_cast<std::size_t>(na * nb), 0);
+  for (const Eigen::Vector3f& pf : points) {
+    const Eigen::Vector3d local = box.axes * (pf.cast<double>() - box.center_m);
+    const int i = std::clamp(static_cast<int>((local.x() / a + 0.5) * na), 0, na - 1);
+    const int j = std::clamp(static_cast<int>((local.y() / b + 0.5) * nb), 0, nb - 1);
+    hit[static_cast<std::size_t>(j * na + i)] = 1;
+  }
+  return static_cast<double>(std::count(hit.begin(), hit.end(), 1)) / hit.size();
+}
+
+}  // namespace
+
+bool HandleOptions::IsValid(std::string* error) const {
+  if (!door.IsValid(error) || !mean_shift.IsValid(error) || !specks.IsValid(error)) return false;
+  if (min_points < 2) return Fail(error, "min_points must be at least 2");
+  if (!(min_door_inlier_fraction >= 0.0 && min_door_inlier_fraction <= 1.0))
+    return Fail(error, "min_door_inlier_fraction must be in [0, 1]");
+  if (min_handle_points < 1) return Fail(error, "min_handle_points must be at least 1");
+  if (!(edge_margin_fraction >= 0.0 && edge_margin_fraction < 0.5))
+    return Fail(error, "edge_margin_fraction must be in [0, 0.5)");
+  if (!std::isfinite(min_handle_offset_m)) return Fail(error, "min_handle_offset_m must be finite");
+  if (!(grow_min_offset_m >= 0.0) || !std::isfinite(grow_min_offset_m))
+    return Fail(error, "grow_min_offset_m must not be negative");
+  if (!(grow_sigmas >= 0.0) || !std::isfinite(grow_sigmas))
+    return Fail(error, "grow_sigmas must not be negative");
+  if (!(grow_max_distance_m >= 0.0) || !std::isfinite(grow_max_distance_m))
+    return Fail(error, "grow_max_distance_m must not be negative");
+  if (!(fill_cell_m > 0.0) || !std::isfinite(fill_cell_m))
+    return Fail(error, "fill_cell_m must be positive");
+  return true;
+}
+
+HandleOptions HandleOptions::Thesis() {
+  HandleOptions o;
+  o.door.refine_iterations = 1;
+  o.door.refine_sigmas = 0.0;
+  o.edge_margin_fraction = 0.0;
+  o.min_handle_offset_m = -1.0;
+  o.merge_adjacent_components = false;
+  o.grow_into_door = false;
+  o.specks.enabled = false;
+  return o;
+}
+
+const char* ToString(HandleStatus status) {
+  switch (status) {
+    case HandleStatus::kFound:
+      return "found";
+    case HandleStatus::kEmptyInput:
+      return "empty_input";
+    case HandleStatus::kNoDoor:
+      return "no_door";
+    case HandleStatus::kSingleCluster:
+      return "single_cluster";
+    case HandleStatus::kNoHandle:
+      return "no_handle";
+  }
+  return "unknown";
+}
+
+HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
+                        const HandleOptions& options) {
+  if (!points_base_m.empty() && points_base_m.type() != CV_32FC3)
+    throw std::invalid_argument("FindHandle: the cloud must be CV_32FC3 (organized, base frame)");
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("FindHandle: options: " + why);
+  if (!camera_position_base_m.allFinite())
+    throw std::invalid_argument("FindHandle: the camera position is not finite");
+
+  HandleResult result;
+  const int rows = points_base_m.rows, cols = points_base_m.cols;
+  result.handle_mask = cv::Mat(rows, cols, CV_8U, cv::Scalar(0));
+  result.cluster_ids = cv::Mat(rows, cols, CV_32S, cv::Scalar(-1));
+  const cv::Mat pts = points_base_m.isContinuous() ? points_base_m : points_base_m.clone();
+  const cv::Vec3f* p = pts.ptr<cv::Vec3f>();
+
+  // Step 1: the door line on the x-y projection (eqs. 2.7-2.10).
+  auto t0 = Clock::now();
+  std::vector<int> pixel;  // finite point k sits at pixel[k]
+  std::vector<Eigen::Vector2f> xy;
+  pixel.reserve(static_cast<std::size_t>(rows * cols));
+  xy.reserve(static_cast<std::size_t>(rows * cols));
+  int first_row = rows, last_row = -1;
+  for (int i = 0; i < rows * cols; ++i) {
+    if (!std::isfinite(p[i][0]) || !std::isfinite(p[i][1]) || !std::isfinite(p[i][2])) continue;
+    pixel.push_back(i);
+    xy.emplace_back(p[i][0], p[i][1]);
+    const int r = i / cols;
+    first_row = std::min(first_row, r);
+    last_row = std::max(last_row, r);
+  }
+  const int n = static_cast<int>(pixel.size());
+  result.n_finite_points = n;
+  if (n < options.min_points) {
+    result.status = HandleStatus::kEmptyInput;
+    result.detail =
+        std::to_string(n) + " finite points, need " + std::to_string(options.min_points);
+    result.timings.door_ms = MsSince(t0);
+    return result;
+  }
+  DoorLine line;
+  const bool have_line = FitDoorLine(xy, options.door, &line);
+  const double inlier_fraction = have_line ? static_cast<double>(line.n_inliers) / n : 0.0;
+  result.confidence.door_inlier_fraction = inlier_fraction;
+  if (!have_line || inlier_fraction < options.min_door_inlier_fraction) {
+    result.status = HandleStatus::kNoDoor;
+    std::ostringstream s;
+    s << "no vertical plane holds " << options.min_door_inlier_fraction * 100
+      << " % of the points (best " << inlier_fraction * 100 << " %)";
+    result.detail = s.str();
+    result.timings.door_ms = MsSince(t0);
+    return result;
+  }
+  Eigen::Vector2d normal = line.normal;
+  if (normal.dot(camera_position_base_m.head<2>() - line.point_m) < 0) normal = -normal;
+  result.door_normal_base = Eigen::Vector3d(normal.x(), normal.y(), 0.0);
+  result.door_offset_m = normal.dot(line.point_m);
+  result.timings.door_ms = MsSince(t0);
+
+  // Step 2: mean shift on the offsets along the door normal (eq. 2.11).
+  t0 = Clock::now();
+  std::vector<float> offset(static_cast<std::size_t>(n));
+  const float nx = static_cast<float>(normal.x()), ny = static_cast<float>(normal.y());
+  const float d0 = static_cast<float>(result.door_offset_m);
+  for (int k = 0; k < n; ++k)
+    offset[static_cast<std::size_t>(k)] =
+        nx * xy[static_cast<std::size_t>(k)].x() + ny * xy[static_cast<std::size_t>(k)].y() - d0;
+  const MeanShiftResult ms = MeanShift1D(offset, options.mean_shift);
+  int* cid = result.cluster_ids.ptr<int>();
+  for (int k = 0; k < n; ++k)
+    cid[pixel[static_cast<std::size_t>(k)]] = ms.labels[static_cast<std::size_t>(k)];
+  result.cluster_offsets_m = ms.modes_m;
+  result.cluster_counts = ms.counts;
+  // The door cluster holds most of the RANSAC inliers.
+  {
+    std::vector<int> votes(ms.modes_m.size(), 0);
+    const float t = static_cast<float>(options.door.inlier_threshold_m);
+    for (int k = 0; k < n; ++k)
+      if (std::fabs(offset[static_cast<std::size_t>(k)]) < t)
+        ++votes[static_cast<std::size_t>(ms.labels[static_cast<std::size_t>(k)])];
+    result.door_cluster =
+        static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
+  }
+  const int significant = static_cast<int>(std::count_if(
+      ms.counts.begin(), ms.counts.end(), [&](int c) { return c >= options.min_handle_points; }));
+  result.timings.mean_shift_ms = MsSince(t0);
+  if (significant <= 1) {
+    result.status = HandleStatus::kSingleCluster;
+    result.detail = "one cluster along the door normal: the handle cannot be told from the door";
+    return result;
+  }
+
+  // Step 3: components; remove those touching top and bottom; keep the largest in front.
+  t0 = Clock::now();
+  cv::Mat component_ids;
+  std::vector<ComponentStats> stats;
+  LabelClusterComponents(result.cluster_ids, &component_ids, &stats);
+  const int margin = static_cast<int>(std::floor(options.edge_margin_fraction * rows));
+  const double door_mode = ms.modes_m[static_cast<std::size_t>(result.door_cluster)];
+  auto candidate = [&](const ComponentStats& s) {
+    const bool through = s.min_row <= first_row + margin && s.max_row >= last_row - margin;
+    if (through) return false;
+    if (options.min_handle_offset_m < 0) return true;
+    return ms.modes_m[static_cast<std::size_t>(s.cluster)] - door_mode >=
+           options.min_handle_offset_m;
+  };
+  std::vector<char> is_candidate(stats.size(), 0);
+  int largest = -1;
+  for (std::size_t c = 0; c < stats.size(); ++c) {
+    is_candidate[c] = candidate(stats[c]) ? 1 : 0;
+    if (is_candidate[c] &&
+        (largest < 0 || stats[c].n_pixels > stats[static_cast<std::size_t>(largest)].n_pixels))
+      largest = static_cast<int>(c);
+  }
+  if (largest < 0 ||
+      stats[static_cast<std::size_t>(largest)].n_pixels < options.min_handle_points) {
+    result.status = HandleStatus::kNoHandle;
+    result.detail = largest < 0
+                        ? "every component touches the top and bottom rows or lies on or "
+                          "behind the door"
+                        : "the largest candidate component has only " +
+                              std::to_string(stats[static_cast<std::size_t>(largest)].n_pixels) +
+                              " points";
+    result.timings.components_ms = MsSince(t0);
+    return result;
+  }
+  result.handle_cluster = stats[static_cast<std::size_t>(largest)].cluster;
+  const int* comp = component_ids.ptr<int>();
+  cv::Mat handle_pixels(rows, cols, CV_8U, cv::Scalar(0));
+  std::uint8_t* hp = handle_pixels.ptr<std::uint8_t>();
+  if (options.merge_adjacent_components) {
+    // Candidate components that touch each other in the image form one group; pieces the group
+    // joins only across a 3-D jump are judged by the speck rejection below.
+    int n_groups = 0;
+    const std::vector<int> group = detail::LabelComponents8(
+        rows, cols,
+        [&](int i) { return comp[i] >= 0 && is_candidate[static_cast<std::size_t>(comp[i])]; },
+        [](int, int) { return true; }, &n_groups);
+    int handle_group = -1;
+    for (int i = 0; i < rows * cols && handle_group < 0; ++i)
+      if (comp[i] == largest) handle_group = group[static_cast<std::size_t>(i)];
+    std::set<int> members;
+    for (int i = 0; i < rows * cols; ++i) {
+      if (group[static_cast<std::size_t>(i)] != handle_group) continue;
+      hp[i] = 255;
+      members.insert(comp[i]);
+    }
+    result.confidence.n_merged_components = static_cast<int>(members.size()) - 1;
+  } else {
+    for (int i = 0; i < rows * cols; ++i) hp[i] = comp[i] == largest ? 255 : 0;
+  }
+  result.confidence.door_noise_m = line.residual_sigma_m;
+  if (options.grow_into_door) {
+    // Pixels of the door cluster standing out of the door, near the handle, reached from it.
+    const double tau =
+        std::max(options.grow_min_offset_m, options.grow_sigmas * line.residual_sigma_m);
+    const Eigen::Vector3d across(-normal.y(), normal.x(), 0.0);
+    double a_lo = INFINITY, a_hi = -INFINITY, u_lo = INFINITY, u_hi = -INFINITY;
+    std::vector<int> queue;
+    for (int i = 0; i < rows * cols; ++i) {
+      if (!hp[i]) continue;
+      queue.push_back(i);
+      const double a = across.x() * p[i][0] + across.y() * p[i][1];
+      a_lo = std::min(a_lo, a);
+      a_hi = std::max(a_hi, a);
+      u_lo = std::min(u_lo, static_cast<double>(p[i][2]));
+      u_hi = std::max(u_hi, static_cast<double>(p[i][2]));
+    }
+    const double g = options.grow_max_distance_m;
+    auto eligible = [&](int i) {
+      if (hp[i] || comp[i] < 0) return false;
+      if (stats[static_cast<std::size_t>(comp[i])].cluster != result.door_cluster) return false;
+      if (nx * p[i][0] + ny * p[i][1] - d0 - door_mode < tau) return false;
+      const double a = across.x() * p[i][0] + across.y() * p[i][1];
+      return a >= a_lo - g && a <= a_hi + g && p[i][2] >= u_lo - g && p[i][2] <= u_hi + g;
+    };
+    int grown = 0;
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const int i = queue[q], r = i / cols, c = i % cols;
+      for (int dr = -1; dr <= 1; ++dr)
+        for (int dc = -1; dc <= 1; ++dc) {
+          const int rr = r + dr, cc = c + dc;
+          if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
+          const int j = rr * cols + cc;
+          if (!eligible(j)) continue;
+          hp[j] = 255;
+          queue.push_back(j);
+          ++grown;
+        }
+    }
+    result.confidence.n_grown_points = grown;
+  }
+  result.handle_mask =
+      RejectSpecks(pts, handle_pixels, options.specks, &result.confidence.n_speck_points);
+  result.timings.components_ms = MsSince(t0);
+
+  // Step 4: the box (eqs. 2.12-2.15) and how sure we are.
+  t0 = Clock::now();
+  std::vector<Eigen::Vector3f> handle_points;
+  const std::uint8_t* hm = result.handle_mask.ptr<std::uint8_t>();
+  for (int i = 0; i < rows * cols; ++i)
+    if (hm[i]) handle_points.emplace_back(p[i][0], p[i][1], p[i][2]);
+  if (static_cast<int>(handle_points.size()) < options.min_handle_points) {
+    result.status = HandleStatus::kNoHandle;
+    result.handle_mask.setTo(0);
+    result.detail = "only " + std::to_string(handle_points.size()) +
+                    " handle points are left after removing specks";
+    result.timings.box_ms = MsSince(t0);
+    return result;
+  }
+  result.box = FitHandleBox(handle_points, result.door_normal_base, result.door_offset_m);
+  result.n_points = static_cast<int>(handle_points.size());
+  HandleConfidence& conf = result.confidence;
+  conf.n_points = result.n_points;
+  const double handle_mode = ms.modes_m[static_cast<std::size_t>(result.handle_cluster)];
+  conf.separation_m = handle_mode - door_mode;
+  const double handle_density = ms.mode_density[static_cast<std::size_t>(result.handle_cluster)];
+  conf.valley_ratio =
+      handle_density > 0
+          ? std::min(1.0, ms.LowestDensityBetween(result.door_cluster, result.handle_cluster) /
+                              handle_density)
+          : 1.0;
+  conf.fill_fraction = FillFraction(result.box, handle_points, options.fill_cell_m);
+  result.status = HandleStatus::kFound;
+  result.timings.box_ms = MsSince(t0);
+  return result;
+}
+
+}  // namespace armeye

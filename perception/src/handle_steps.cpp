@@ -1,0 +1,568 @@
+#include "armeye/perception/handle_steps.hpp"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <iterator>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
+#include "handle_components.hpp"
+
+namespace armeye {
+namespace {
+
+bool Fail(std::string* error, const std::string& why) {
+  if (error) *error = why;
+  return false;
+}
+
+bool Finite(double v) {
+  return std::isfinite(v);
+}
+
+// Inliers of the line {p : n . p = d}: |n . p - d| < t (eq. 2.7).
+int CountInliers(const std::vector<float>& x, const std::vector<float>& y, float nx, float ny,
+                 float d, float t) {
+  int count = 0;
+  const std::size_t n = x.size();
+  for (std::size_t i = 0; i < n; ++i) count += std::fabs(nx * x[i] + ny * y[i] - d) < t ? 1 : 0;
+  return count;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Step 1.
+
+bool DoorLineOptions::IsValid(std::string* error) const {
+  if (!(inlier_threshold_m > 0.0) || !Finite(inlier_threshold_m))
+    return Fail(error, "door.inlier_threshold_m must be positive");
+  if (!(success_probability > 0.0 && success_probability < 1.0))
+    return Fail(error, "door.success_probability must be in (0, 1)");
+  if (!(assumed_inlier_ratio > 0.0 && assumed_inlier_ratio <= 1.0))
+    return Fail(error, "door.assumed_inlier_ratio must be in (0, 1]");
+  if (max_iterations < 1) return Fail(error, "door.max_iterations must be at least 1");
+  if (refine_iterations < 0) return Fail(error, "door.refine_iterations must not be negative");
+  if (!(refine_sigmas >= 0.0) || !Finite(refine_sigmas))
+    return Fail(error, "door.refine_sigmas must not be negative");
+  return true;
+}
+
+int RansacIterations(double success_probability, double inlier_ratio, int sample_size) {
+  if (inlier_ratio >= 1.0) return 1;
+  if (!(inlier_ratio > 0.0)) return INT_MAX;
+  const double all_inliers = std::pow(inlier_ratio, sample_size);
+  if (all_inliers <= 0.0) return INT_MAX;
+  const double k = std::log(1.0 - success_probability) / std::log1p(-all_inliers);  // eq. A.1
+  if (!(k < static_cast<double>(INT_MAX))) return INT_MAX;
+  return std::max(1, static_cast<int>(std::ceil(k)));
+}
+
+bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptions& options,
+                 DoorLine* line) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("FitDoorLine: " + why);
+  const std::size_t n = points.size();
+  if (n < 2) return false;
+  std::vector<float> x(n), y(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = points[i].x();
+    y[i] = points[i].y();
+  }
+  const float t = static_cast<float>(options.inlier_threshold_m);
+  std::mt19937_64 rng(options.seed);
+  std::uniform_int_distribution<std::size_t> pick(0, n - 1);
+
+  int best = 0;
+  float best_nx = 0, best_ny = 0, best_d = 0;
+  int needed = std::min(options.max_iterations, RansacIterations(options.success_probability,
+                                                                 options.assumed_inlier_ratio, 2));
+  int iterations = 0;
+  while (iterations < needed) {
+    ++iterations;
+    const std::size_t a = pick(rng);
+    const std::size_t b = pick(rng);
+    const double dx = static_cast<double>(x[b]) - x[a], dy = static_cast<double>(y[b]) - y[a];
+    const double len = std::hypot(dx, dy);
+    if (len < 1e-9) continue;  // same point twice: no line
+    // Eq. 2.8 rotates p_b - p_a by 90 degrees (the printed matrix [0 -1; -1 0] is a reflection,
+    // which is not perpendicular; the rotation [0 -1; 1 0] is what the text describes).
+    const float nx = static_cast<float>(-dy / len), ny = static_cast<float>(dx / len);
+    const float d = nx * x[a] + ny * y[a];
+    const int count = CountInliers(x, y, nx, ny, d, t);
+    if (count > best) {
+      best = count;
+      best_nx = nx;
+      best_ny = ny;
+      best_d = d;
+      const double w = std::max(options.assumed_inlier_ratio, static_cast<double>(count) / n);
+      needed =
+          std::min(options.max_iterations, RansacIterations(options.success_probability, w, 2));
+    }
+  }
+  if (best < 2) return false;
+
+  // Eqs. 2.9-2.10: the normal is the smallest eigenvector of the inliers' covariance.
+  double nx = best_nx, ny = best_ny, d = best_d;
+  Eigen::Vector2d centroid(nx * d, ny * d);
+  double threshold = t, sigma = 0.0;
+  std::vector<float> residuals;
+  for (int r = 0; r < options.refine_iterations; ++r) {
+    if (r > 0 && options.refine_sigmas > 0)
+      threshold = std::clamp(options.refine_sigmas * sigma, 0.1 * t, static_cast<double>(t));
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    Eigen::Matrix2d sum_sq = Eigen::Matrix2d::Zero();
+    int count = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (std::fabs(nx * x[i] + ny * y[i] - d) >= threshold) continue;
+      const Eigen::Vector2d p(x[i], y[i]);
+      sum += p;
+      sum_sq += p * p.transpose();
+      ++count;
+    }
+    if (count < 2) break;
+    const Eigen::Vector2d mean = sum / count;
+    const Eigen::Matrix2d M = sum_sq / count - mean * mean.transpose();  // eq. 2.9
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(M);
+    const Eigen::Vector2d normal = eig.eigenvectors().col(0).normalized();  // smallest first
+    // The residual spread of this fit over (a sample of) the same inliers.
+    const double old_nx = nx, old_ny = ny, old_d = d;
+    nx = normal.x();
+    ny = normal.y();
+    centroid = mean;
+    d = normal.dot(mean);
+    residuals.clear();
+    const std::size_t stride = std::max<std::size_t>(1, n / 20000);
+    for (std::size_t i = 0; i < n; i += stride) {
+      if (std::fabs(old_nx * x[i] + old_ny * y[i] - old_d) >= threshold) continue;
+      residuals.push_back(static_cast<float>(std::fabs(nx * x[i] + ny * y[i] - d)));
+    }
+    if (!residuals.empty()) {
+      auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
+      std::nth_element(residuals.begin(), mid, residuals.end());
+      sigma = 1.4826 * *mid;
+    }
+  }
+  line->normal = Eigen::Vector2d(nx, ny);
+  line->point_m = centroid;
+  line->n_inliers =
+      CountInliers(x, y, static_cast<float>(nx), static_cast<float>(ny), static_cast<float>(d), t);
+  line->iterations = iterations;
+  line->residual_sigma_m = sigma;
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Step 2.
+
+bool MeanShiftOptions::IsValid(std::string* error) const {
+  if (!(bandwidth_m > 0.0) || !Finite(bandwidth_m))
+    return Fail(error, "mean_shift.bandwidth_m must be positive");
+  if (n_seeds < 1) return Fail(error, "mean_shift.n_seeds must be at least 1");
+  if (!(support_bandwidths >= 1.0) || !Finite(support_bandwidths))
+    return Fail(error, "mean_shift.support_bandwidths must be at least 1");
+  if (!(bin_bandwidths > 0.0 && bin_bandwidths <= 0.5))
+    return Fail(error, "mean_shift.bin_bandwidths must be in (0, 0.5]");
+  if (!(convergence_m > 0.0) || !Finite(convergence_m))
+    return Fail(error, "mean_shift.convergence_m must be positive");
+  if (max_iterations < 1) return Fail(error, "mean_shift.max_iterations must be at least 1");
+  if (!(merge_bandwidths > 0.0 && merge_bandwidths < 1.0))
+    return Fail(error, "mean_shift.merge_bandwidths must be in (0, 1)");
+  if (max_bins < 16) return Fail(error, "mean_shift.max_bins must be at least 16");
+  return true;
+}
+
+double MeanShiftResult::LowestDensityBetween(int a, int b) const {
+  if (a > b) std::swap(a, b);
+  if (a < 0 || b >= static_cast<int>(modes_m.size())) return 0.0;
+  double lowest = std::min(mode_density[static_cast<std::size_t>(a)],
+                           mode_density[static_cast<std::size_t>(b)]);
+  for (int i = a; i < b; ++i)
+    lowest = std::min(lowest, valley_density[static_cast<std::size_t>(i)]);
+  return lowest;
+}
+
+namespace {
+
+// The kernel sums of eq. 2.11 on a regular grid: num(y) = sum_i w(y - x_i) x_i and
+// den(y) = sum_i w(y - x_i), with w(d) = exp(-d^2 / h^2) truncated at the support.
+class KernelGrid {
+ public:
+  KernelGrid(const std::vector<float>& values, double lo, double hi, const MeanShiftOptions& o) {
+    const double h = o.bandwidth_m;
+    const double support = o.support_bandwidths * h;
+    bin_ = o.bin_bandwidths * h;
+    const double span = (hi - lo) + 2.0 * support;
+    if (span / bin_ + 2.0 > o.max_bins) bin_ = span / (o.max_bins - 2);
+    nodes_ = static_cast<int>(std::ceil(span / bin_)) + 2;
+    origin_ = lo - support;
+    count_.assign(static_cast<std::size_t>(nodes_), 0.0);
+    std::vector<double> sum(static_cast<std::size_t>(nodes_), 0.0);
+    for (float v : values) {
+      const int k = Node(v);
+      count_[static_cast<std::size_t>(k)] += 1.0;
+      sum[static_cast<std::size_t>(k)] += v;
+    }
+    const int taps = static_cast<int>(std::floor(support / bin_));
+    std::vector<double> kernel(static_cast<std::size_t>(taps) + 1);
+    for (int o2 = 0; o2 <= taps; ++o2) {
+      const double d = o2 * bin_ / h;
+      kernel[static_cast<std::size_t>(o2)] = std::exp(-d * d);
+    }
+    num_.assign(static_cast<std::size_t>(nodes_), 0.0);
+    den_.assign(static_cast<std::size_t>(nodes_), 0.0);
+    for (int j = 0; j < nodes_; ++j) {
+      const double c = count_[static_cast<std::size_t>(j)];
+      if (c == 0.0) continue;
+      const double s = sum[static_cast<std::size_t>(j)];
+      const int from = std::max(0, j - taps), to = std::min(nodes_ - 1, j + taps);
+      for (int k = from; k <= to; ++k) {
+        const double w = kernel[static_cast<std::size_t>(std::abs(k - j))];
+        den_[static_cast<std::size_t>(k)] += w * c;
+        num_[static_cast<std::size_t>(k)] += w * s;
+      }
+    }
+    means_ = std::move(sum);
+    for (int j = 0; j < nodes_; ++j)
+      if (count_[static_cast<std::size_t>(j)] > 0)
+        means_[static_cast<std::size_t>(j)] /= count_[static_cast<std::size_t>(j)];
+  }
+
+  int Node(double v) const {
+    const long k = std::lround((v - origin_) / bin_);
+    return static_cast<int>(std::clamp<long>(k, 0, nodes_ - 1));
+  }
+  double bin() const { return bin_; }
+  int nodes() const { return nodes_; }
+  double count(int k) const { return count_[static_cast<std::size_t>(k)]; }
+  double mean(int k) const { return means_[static_cast<std::size_t>(k)]; }
+  double den_at_node(int k) const { return den_[static_cast<std::size_t>(k)]; }
+
+  // Linear interpolation of the grid sums at y.
+  void Sums(double y, double* num, double* den) const {
+    const double f = std::clamp((y - origin_) / bin_, 0.0, static_cast<double>(nodes_ - 1));
+    const int k = std::min(static_cast<int>(f), nodes_ - 2);
+    const double t = f - k;
+    const std::size_t a = static_cast<std::size_t>(k), b = a + 1;
+    *num = num_[a] + t * (num_[b] - num_[a]);
+    *den = den_[a] + t * (den_[b] - den_[a]);
+  }
+  double Density(double y) const {
+    double n, d;
+    Sums(y, &n, &d);
+    return d;
+  }
+  // Iterates eq. 2.11 from y until a step is below `convergence` or `max_iterations` are done.
+  double Climb(double y, double convergence, int max_iterations) const {
+    for (int it = 0; it < max_iterations; ++it) {
+      double n, d;
+      Sums(y, &n, &d);
+      if (!(d > 1e-300)) return y;
+      const double next = n / d;
+      if (std::fabs(next - y) < convergence) return next;
+      y = next;
+    }
+    return y;
+  }
+
+ private:
+  double bin_ = 0.0;
+  double origin_ = 0.0;
+  int nodes_ = 0;
+  std::vector<double> count_, means_, num_, den_;
+};
+
+}  // namespace
+
+MeanShiftResult MeanShift1D(const std::vector<float>& values, const MeanShiftOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw std::invalid_argument("MeanShift1D: " + why);
+  MeanShiftResult result;
+  const std::size_t n = values.size();
+  if (n == 0) return result;
+  double lo = values[0], hi = values[0];
+  for (float v : values) {
+    if (!std::isfinite(v)) throw std::invalid_argument("MeanShift1D: a value is not finite");
+    lo = std::min(lo, static_cast<double>(v));
+    hi = std::max(hi, static_cast<double>(v));
+  }
+  const KernelGrid grid(values, lo, hi, o);
+  result.bin_m = grid.bin();
+  const double merge = o.merge_bandwidths * o.bandwidth_m;
+
+  // Seeds evenly spaced through the sorted values: the value of rank (j + 1/2) n / S, read from
+  // the cumulative histogram (a bin's mean stands for the values in it).
+  const int n_seeds =
+      static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(o.n_seeds), n));
+  struct Trajectory {
+    double start, end;
+  };
+  std::vector<Trajectory> seeds;
+  seeds.reserve(static_cast<std::size_t>(n_seeds));
+  {
+    int node = 0;
+    double below = 0.0;  // values in nodes before `node`
+    int last_node = -1;
+    double last_end = 0.0;
+    for (int j = 0; j < n_seeds; ++j) {
+      const double rank = std::floor((j + 0.5) * static_cast<double>(n) / n_seeds);
+      while (below + grid.count(node) <= rank) below += grid.count(node++);
+      if (node != last_node) {
+        last_end = grid.Climb(grid.mean(node), o.convergence_m, o.max_iterations);
+        last_node = node;
+        seeds.push_back({grid.mean(node), last_end});
+      }
+    }
+  }
+  result.n_seeds = n_seeds;
+
+  // Modes of the seeds: trajectory ends within `merge` of each other are one mode.
+  auto group_ends = [&](std::vector<double> ends) {
+    std::sort(ends.begin(), ends.end());
+    std::vector<double> modes;
+    std::size_t i = 0;
+    while (i < ends.size()) {
+      std::size_t j = i;
+      double best = ends[i], best_density = grid.Density(ends[i]);
+      while (j + 1 < ends.size() && ends[j + 1] - ends[j] < merge) {
+        ++j;
+        const double dens = grid.Density(ends[j]);
+        if (dens > best_density) {
+          best_density = dens;
+          best = ends[j];
+        }
+      }
+      modes.push_back(best);
+      i = j + 1;
+    }
+    return modes;
+  };
+  auto nearest = [](const std::vector<double>& sorted, double v) {
+    const auto it = std::lower_bound(sorted.begin(), sorted.end(), v);
+    std::size_t k = static_cast<std::size_t>(it - sorted.begin());
+    if (k == sorted.size() || (k > 0 && v - sorted[k - 1] < sorted[k] - v)) --k;
+    return static_cast<int>(k);
+  };
+  std::vector<double> seed_ends;
+  for (const Trajectory& t : seeds) seed_ends.push_back(t.end);
+  const std::vector<double> seed_modes = group_ends(seed_ends);
+
+  // Each seed mode's basin interval: the union of [seed, end] of its seeds (all contain the mode).
+  std::vector<double> basin_lo(seed_modes), basin_hi(seed_modes);
+  for (const Trajectory& t : seeds) {
+    const std::size_t m = static_cast<std::size_t>(nearest(seed_modes, t.end));
+    basin_lo[m] = std::min({basin_lo[m], t.start, t.end});
+    basin_hi[m] = std::max({basin_hi[m], t.start, t.end});
+  }
+
+  // Values inside a basin join its mode; the rest climb individually (appendix B). Trajectories
+  // of eq. 2.11 in 1-D keep their order, so basins are disjoint intervals; sort them by start.
+  struct Basin {
+    double lo, hi;
+    int mode;
+  };
+  std::vector<Basin> basins;
+  for (std::size_t m = 0; m < seed_modes.size(); ++m)
+    basins.push_back({basin_lo[m], basin_hi[m], static_cast<int>(m)});
+  std::sort(basins.begin(), basins.end(),
+            [](const Basin& a, const Basin& b) { return a.lo < b.lo; });
+  std::vector<int> pre_label(n, -1);
+  std::vector<std::pair<std::size_t, double>> individual;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double v = values[i];
+    const auto it = std::upper_bound(basins.begin(), basins.end(), v,
+                                     [](double x, const Basin& b) { return x < b.lo; });
+    if (it != basins.begin() && v <= std::prev(it)->hi) {
+      pre_label[i] = std::prev(it)->mode;
+    } else {
+      individual.emplace_back(i, grid.Climb(v, o.convergence_m, o.max_iterations));
+    }
+  }
+  result.n_seed_assigned = static_cast<int>(n - individual.size());
+  result.n_individual = static_cast<int>(individual.size());
+
+  // Final modes: the seed modes plus the ends of individual climbs, grouped again.
+  std::vector<double> all_ends(seed_modes);
+  for (const auto& e : individual) all_ends.push_back(e.second);
+  result.modes_m = group_ends(all_ends);
+  std::vector<int> seed_to_final(seed_modes.size());
+  for (std::size_t m = 0; m < seed_modes.size(); ++m)
+    seed_to_final[m] = nearest(result.modes_m, seed_modes[m]);
+  result.labels.assign(n, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    if (pre_label[i] >= 0) result.labels[i] = seed_to_final[static_cast<std::size_t>(pre_label[i])];
+  for (const auto& e : individual) result.labels[e.first] = nearest(result.modes_m, e.second);
+
+  const std::size_t n_modes = result.modes_m.size();
+  result.counts.assign(n_modes, 0);
+  for (int l : result.labels) ++result.counts[static_cast<std::size_t>(l)];
+  for (double m : result.modes_m) result.mode_density.push_back(grid.Density(m));
+  for (std::size_t m = 0; m + 1 < n_modes; ++m) {
+    double lowest = std::min(result.mode_density[m], result.mode_density[m + 1]);
+    for (int k = grid.Node(result.modes_m[m]); k <= grid.Node(result.modes_m[m + 1]); ++k)
+      lowest = std::min(lowest, grid.den_at_node(k));
+    result.valley_density.push_back(lowest);
+  }
+  return result;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Step 3.
+
+int LabelClusterComponents(const cv::Mat& cluster_ids, cv::Mat* component_ids,
+                           std::vector<ComponentStats>* stats) {
+  if (cluster_ids.type() != CV_32S)
+    throw std::invalid_argument("LabelClusterComponents: cluster ids must be CV_32S");
+  const cv::Mat ids = cluster_ids.isContinuous() ? cluster_ids : cluster_ids.clone();
+  const int rows = ids.rows, cols = ids.cols;
+  const int* id = ids.ptr<int>();
+  int n = 0;
+  const std::vector<int> labels = detail::LabelComponents8(
+      rows, cols, [&](int i) { return id[i] >= 0; }, [&](int i, int j) { return id[i] == id[j]; },
+      &n);
+  *component_ids = cv::Mat(rows, cols, CV_32S);
+  std::copy(labels.begin(), labels.end(), component_ids->ptr<int>());
+  stats->assign(static_cast<std::size_t>(n), ComponentStats{});
+  std::vector<char> seen(static_cast<std::size_t>(n), 0);
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      const int l = labels[static_cast<std::size_t>(r * cols + c)];
+      if (l < 0) continue;
+      ComponentStats& s = (*stats)[static_cast<std::size_t>(l)];
+      if (!seen[static_cast<std::size_t>(l)]) {
+        seen[static_cast<std::size_t>(l)] = 1;
+        s.cluster = id[r * cols + c];
+        s.min_row = s.max_row = r;
+        s.min_col = s.max_col = c;
+      }
+      ++s.n_pixels;
+      s.max_row = r;
+      s.min_col = std::min(s.min_col, c);
+      s.max_col = std::max(s.max_col, c);
+    }
+  }
+  return n;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Step 4.
+
+OrientedBox FitHandleBox(const std::vector<Eigen::Vector3f>& points,
+                         const Eigen::Vector3d& door_normal_base, double door_offset_m) {
+  const Eigen::Vector3d& n = door_normal_base;
+  if (!n.allFinite() || std::fabs(n.z()) > 1e-9 || std::fabs(n.norm() - 1.0) > 1e-6) {
+    std::ostringstream why;
+    why << "FitHandleBox: the door normal must be unit and horizontal, got [" << n.transpose()
+        << "]";
+    throw std::invalid_argument(why.str());
+  }
+  OrientedBox box;
+  if (points.empty()) {
+    box.size_m.setZero();
+    return box;
+  }
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d across(-n.y(), n.x(), 0.0);  // up x n: first row of eq. 2.12
+  // Eqs. 2.12-2.14: 2-D projection onto the door, centroid and covariance.
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d sum_sq = Eigen::Matrix2d::Zero();
+  for (const Eigen::Vector3f& pf : points) {
+    const Eigen::Vector3d p = pf.cast<double>();
+    const Eigen::Vector2d q(across.dot(p), p.z());
+    sum += q;
+    sum_sq += q * q.transpose();
+  }
+  const double count = static_cast<double>(points.size());
+  const Eigen::Vector2d mean = sum / count;
+  const Eigen::Matrix2d M = sum_sq / count - mean * mean.transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(M);
+  Eigen::Vector2d e1 = eig.eigenvectors().col(1);  // largest eigenvalue last
+  // A canonical sign: the long axis points along +across, or up when it is vertical.
+  if (e1.x() < -1e-12 || (std::fabs(e1.x()) <= 1e-12 && e1.y() < 0)) e1 = -e1;
+  // Eq. 2.15: back to the base frame.
+  const Eigen::Vector3d long_axis = (across * e1.x() + up * e1.y()).normalized();
+  Eigen::Vector3d second = n.cross(long_axis);  // right-handed: long x second = n
+  box.axes.row(0) = long_axis.transpose();
+  box.axes.row(1) = second.transpose();
+  box.axes.row(2) = n.transpose();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = -lo;
+  for (const Eigen::Vector3f& pf : points) {
+    const Eigen::Vector3d local = box.axes * pf.cast<double>();
+    lo = lo.cwiseMin(local);
+    hi = hi.cwiseMax(local);
+  }
+  // From the door plane out to the farthest point (and behind it as far as any point is).
+  lo.z() = std::min(lo.z(), door_offset_m);
+  hi.z() = std::max(hi.z(), door_offset_m);
+  box.size_m = hi - lo;
+  box.center_m = box.axes.transpose() * (0.5 * (lo + hi));
+  return box;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Specks.
+
+bool SpeckOptions::IsValid(std::string* error) const {
+  if (!(max_jump_m > 0.0) || !Finite(max_jump_m))
+    return Fail(error, "specks.max_jump_m must be positive");
+  if (!(min_piece_fraction >= 0.0 && min_piece_fraction <= 1.0))
+    return Fail(error, "specks.min_piece_fraction must be in [0, 1]");
+  return true;
+}
+
+cv::Mat RejectSpecks(const cv::Mat& points_base_m, const cv::Mat& mask, const SpeckOptions& options,
+                     int* n_removed) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("RejectSpecks: " + why);
+  if (points_base_m.type() != CV_32FC3 || mask.type() != CV_8U ||
+      mask.size() != points_base_m.size())
+    throw std::invalid_argument("RejectSpecks: need a CV_32FC3 cloud and a CV_8U mask of its size");
+  const cv::Mat pts = points_base_m.isContinuous() ? points_base_m : points_base_m.clone();
+  const cv::Mat m = mask.isContinuous() ? mask : mask.clone();
+  const cv::Vec3f* p = pts.ptr<cv::Vec3f>();
+  const std::uint8_t* on = m.ptr<std::uint8_t>();
+  const int rows = m.rows, cols = m.cols;
+  auto finite = [&](int i) {
+    return std::isfinite(p[i][0]) && std::isfinite(p[i][1]) && std::isfinite(p[i][2]);
+  };
+  cv::Mat kept(rows, cols, CV_8U, cv::Scalar(0));
+  std::uint8_t* out = kept.ptr<std::uint8_t>();
+  int total = 0;
+  for (int i = 0; i < rows * cols; ++i) total += on[i] && finite(i) ? 1 : 0;
+  if (!options.enabled) {
+    for (int i = 0; i < rows * cols; ++i) out[i] = on[i] && finite(i) ? 255 : 0;
+    if (n_removed) *n_removed = 0;
+    return kept;
+  }
+  const float jump2 = static_cast<float>(options.max_jump_m * options.max_jump_m);
+  int n = 0;
+  const std::vector<int> labels = detail::LabelComponents8(
+      rows, cols, [&](int i) { return on[i] != 0 && finite(i); },
+      [&](int i, int j) {
+        const cv::Vec3f d = p[i] - p[j];
+        return d.dot(d) <= jump2;
+      },
+      &n);
+  std::vector<int> size(static_cast<std::size_t>(n), 0);
+  for (int l : labels)
+    if (l >= 0) ++size[static_cast<std::size_t>(l)];
+  const int largest = n > 0 ? *std::max_element(size.begin(), size.end()) : 0;
+  const double keep_from = options.min_piece_fraction * largest;
+  int n_kept = 0;
+  for (int i = 0; i < rows * cols; ++i) {
+    const int l = labels[static_cast<std::size_t>(i)];
+    if (l >= 0 && size[static_cast<std::size_t>(l)] >= keep_from) {
+      out[i] = 255;
+      ++n_kept;
+    }
+  }
+  if (n_removed) *n_removed = total - n_kept;
+  return kept;
+}
+
+}  // namespace armeye
