@@ -15,7 +15,10 @@ set(ARMEYE_SANITIZE "" CACHE STRING "Sanitizers to build with: '', 'address,unde
 
 add_compile_options(-Wall -Wextra -Werror)
 if(ARMEYE_SANITIZE)
-  add_compile_options(-fsanitize=${ARMEYE_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  # GCC 12 reports false -Wmaybe-uninitialized in libstdc++ (std::regex, std::function) and
+  # Eigen when instrumented; the release build keeps the warning as an error.
+  add_compile_options(-fsanitize=${ARMEYE_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer
+                      -Wno-maybe-uninitialized)
   add_link_options(-fsanitize=${ARMEYE_SANITIZE})
 endif()
 
