@@ -11,3 +11,10 @@ if(bench_sources)
   target_compile_definitions(armeye_bench PRIVATE
     ARMEYE_SHARED_DATA_DIR="${ARMEYE_SHARED_DATA_DIR}" ARMEYE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+
+# Boykov-Kolmogorov's libmaxflow (GPL): the max-flow peer of bench/seg_bench.cpp, linked into
+# armeye_bench only, never into a product library or the CLI.
+if(TARGET armeye_bench)
+  pkg_check_modules(BK_MAXFLOW REQUIRED IMPORTED_TARGET maxflow)
+  target_link_libraries(armeye_bench PRIVATE PkgConfig::BK_MAXFLOW)
+endif()

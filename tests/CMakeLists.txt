@@ -12,3 +12,10 @@ if(integration_sources AND ARMEYE_BUILD_TESTS)
   add_dependencies(armeye_integration_tests armeye)
   target_compile_definitions(armeye_integration_tests PRIVATE ARMEYE_CLI="$<TARGET_FILE:armeye>")
 endif()
+
+# Boykov-Kolmogorov's libmaxflow (GPL) is a test peer of the segmentation max-flow: linked into
+# the integration tests only, never into a product library or the CLI.
+if(TARGET armeye_integration_tests)
+  pkg_check_modules(BK_MAXFLOW REQUIRED IMPORTED_TARGET maxflow)
+  target_link_libraries(armeye_integration_tests PRIVATE PkgConfig::BK_MAXFLOW)
+endif()

@@ -1,0 +1,490 @@
+#include "armeye/perception/maxflow_grid.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace armeye {
+namespace {
+
+template <typename Cap>
+bool BadCap(Cap c) {
+  if constexpr (std::is_integral_v<Cap>) {
+    return c < 0;
+  } else {
+    return !(c >= 0) || !std::isfinite(c);
+  }
+}
+
+template <typename Cap>
+bool InGrid(int x, int y, int k, int w, int h) {
+  const int nx = x + kGridDx[k];
+  const int ny = y + kGridDy[k];
+  return nx >= 0 && ny >= 0 && nx < w && ny < h;
+}
+
+}  // namespace
+
+template <typename Cap>
+GridGraph8<Cap>::GridGraph8(int w, int h)
+    : width(w),
+      height(h),
+      source_cap(static_cast<std::size_t>(std::max(0, w * h)), Cap(0)),
+      sink_cap(static_cast<std::size_t>(std::max(0, w * h)), Cap(0)),
+      arc_cap(static_cast<std::size_t>(std::max(0, w * h)) * 8, Cap(0)) {}
+
+template <typename Cap>
+bool GridGraph8<Cap>::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (width <= 0 || height <= 0) return fail("grid graph: size must be positive");
+  const std::size_t n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  if (source_cap.size() != n || sink_cap.size() != n || arc_cap.size() != n * 8) {
+    return fail("grid graph: capacity arrays do not match " + std::to_string(width) + "x" +
+                std::to_string(height));
+  }
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * width + x;
+      if (BadCap(source_cap[i]) || BadCap(sink_cap[i])) {
+        std::ostringstream s;
+        s << "grid graph: terminal capacity of pixel (" << x << ", " << y
+          << ") is negative or not finite";
+        return fail(s.str());
+      }
+      for (int k = 0; k < 8; ++k) {
+        const Cap c = arc_cap[i * 8 + k];
+        if (BadCap(c)) {
+          std::ostringstream s;
+          s << "grid graph: arc " << k << " of pixel (" << x << ", " << y
+            << ") is negative or not finite";
+          return fail(s.str());
+        }
+        if (c != Cap(0) && !InGrid<Cap>(x, y, k, width, height)) {
+          std::ostringstream s;
+          s << "grid graph: arc " << k << " of pixel (" << x << ", " << y
+            << ") leaves the grid with non-zero capacity";
+          return fail(s.str());
+        }
+      }
+    }
+  }
+  return true;
+}
+
+template <typename Cap>
+double GridGraph8<Cap>::CutCost(const std::vector<std::uint8_t>& source_side) const {
+  using Acc = std::conditional_t<std::is_integral_v<Cap>, std::int64_t, double>;
+  Acc cost = 0;
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * width + x;
+      if (source_side[i]) {
+        cost += sink_cap[i];
+        for (int k = 0; k < 8; ++k) {
+          if (!InGrid<Cap>(x, y, k, width, height)) continue;
+          const std::size_t j = i + static_cast<std::size_t>(kGridDy[k] * width + kGridDx[k]);
+          if (!source_side[j]) cost += arc_cap[i * 8 + k];
+        }
+      } else {
+        cost += source_cap[i];
+      }
+    }
+  }
+  return static_cast<double>(cost);
+}
+
+template <typename Cap>
+void GridMaxFlow<Cap>::SetActive(std::int32_t i) {
+  Node& n = nodes_[static_cast<std::size_t>(i)];
+  if (n.next >= 0) return;
+  if (queue_tail_ >= 0) {
+    nodes_[static_cast<std::size_t>(queue_tail_)].next = i;
+  } else {
+    queue_head_ = i;
+  }
+  queue_tail_ = i;
+  n.next = i;
+}
+
+template <typename Cap>
+std::int32_t GridMaxFlow<Cap>::NextActive() {
+  while (queue_head_ >= 0) {
+    const std::int32_t i = queue_head_;
+    Node& n = nodes_[static_cast<std::size_t>(i)];
+    queue_head_ = n.next == i ? -1 : n.next;
+    if (queue_head_ < 0) queue_tail_ = -1;
+    n.next = -1;
+    if (n.parent != kFree) return i;
+  }
+  return -1;
+}
+
+template <typename Cap>
+void GridMaxFlow<Cap>::Init(const GridGraph8<Cap>& g) {
+  const int w = g.width;
+  const int h = g.height;
+  const std::size_t n_in = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  if (w <= 0 || h <= 0 || g.source_cap.size() != n_in || g.sink_cap.size() != n_in ||
+      g.arc_cap.size() != n_in * 8) {
+    std::string e;
+    g.IsValid(&e);
+    throw std::invalid_argument(e);
+  }
+  wp_ = w + 2;
+  hp_ = h + 2;
+  for (int k = 0; k < 8; ++k) off_[k] = kGridDy[k] * wp_ + kGridDx[k];
+  const std::size_t n = static_cast<std::size_t>(wp_) * static_cast<std::size_t>(hp_);
+  rc_.resize(n * 8);
+  nodes_.resize(n);
+  orphans_.clear();
+  orphan_head_ = 0;
+  queue_head_ = queue_tail_ = -1;
+  time_ = 0;
+  flow_ = 0;
+  stats_ = {};
+  const Node free_node{Cap(0), -1, 0, 0, kFree, 0};
+  // Padding: one ring of nodes with no capacity, never in a tree. Every entry is written once.
+  auto clear_node = [&](std::size_t p) {
+    nodes_[p] = free_node;
+    std::fill_n(&rc_[p * 8], 8, Cap(0));
+  };
+  for (int x = 0; x < wp_; ++x) {
+    clear_node(static_cast<std::size_t>(x));
+    clear_node(static_cast<std::size_t>(hp_ - 1) * wp_ + x);
+  }
+  bool bad = false;
+  for (int y = 0; y < h; ++y) {
+    clear_node(static_cast<std::size_t>(y + 1) * wp_);
+    clear_node(static_cast<std::size_t>(y + 1) * wp_ + wp_ - 1);
+    const bool edge_row = y == 0 || y == h - 1;
+    const std::size_t row_in = static_cast<std::size_t>(y) * w;
+    const std::int32_t row_p = (y + 1) * wp_ + 1;
+    std::copy_n(&g.arc_cap[row_in * 8], static_cast<std::size_t>(w) * 8,
+                &rc_[static_cast<std::size_t>(row_p) * 8]);
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = row_in + x;
+      const std::int32_t p = row_p + x;
+      const Cap* src = &g.arc_cap[i * 8];
+      for (int k = 0; k < 8; ++k) bad |= BadCap(src[k]);
+      if (edge_row || x == 0 || x == w - 1) {
+        for (int k = 0; k < 8; ++k) {
+          if (src[k] != Cap(0) && !InGrid<Cap>(x, y, k, w, h)) bad = true;
+        }
+      }
+      const Cap cs = g.source_cap[i];
+      const Cap ct = g.sink_cap[i];
+      bad |= BadCap(cs) || BadCap(ct);
+      flow_ += static_cast<Flow>(std::min(cs, ct));
+      Node& nd = nodes_[static_cast<std::size_t>(p)];
+      nd = free_node;
+      nd.tr = cs - ct;
+      if (nd.tr != Cap(0)) {
+        nd.parent = kTerminal;
+        nd.sink = nd.tr < Cap(0);
+        nd.dist = 1;
+        SetActive(p);
+      }
+    }
+  }
+  if (bad) {
+    std::string e;
+    g.IsValid(&e);
+    throw std::invalid_argument(e);
+  }
+}
+
+template <typename Cap>
+void GridMaxFlow<Cap>::Augment(std::int32_t s_node, std::int32_t t_node, int k) {
+  ++stats_.augmentations;
+  Cap* rc = rc_.data();
+  Node* nd = nodes_.data();
+  Cap b = rc[s_node * 8 + k];
+  std::int32_t i = s_node;
+  for (;;) {
+    const std::uint8_t p = nd[i].parent;
+    if (p == kTerminal) break;
+    const std::int32_t j = i + off_[p];
+    b = std::min(b, rc[j * 8 + (7 - p)]);
+    i = j;
+  }
+  b = std::min(b, nd[i].tr);
+  i = t_node;
+  for (;;) {
+    const std::uint8_t p = nd[i].parent;
+    if (p == kTerminal) break;
+    b = std::min(b, rc[i * 8 + p]);
+    i = i + off_[p];
+  }
+  b = std::min(b, static_cast<Cap>(-nd[i].tr));
+
+  rc[s_node * 8 + k] -= b;
+  rc[t_node * 8 + (7 - k)] += b;
+  i = s_node;
+  for (;;) {
+    const std::uint8_t p = nd[i].parent;
+    if (p == kTerminal) break;
+    const std::int32_t j = i + off_[p];
+    Cap& fwd = rc[j * 8 + (7 - p)];
+    fwd -= b;
+    rc[i * 8 + p] += b;
+    if (fwd == Cap(0)) {
+      nd[i].parent = kOrphan;
+      orphans_.push_back(i);
+    }
+    i = j;
+  }
+  nd[i].tr -= b;
+  if (nd[i].tr == Cap(0)) {
+    nd[i].parent = kOrphan;
+    orphans_.push_back(i);
+  }
+  i = t_node;
+  for (;;) {
+    const std::uint8_t p = nd[i].parent;
+    if (p == kTerminal) break;
+    const std::int32_t j = i + off_[p];
+    Cap& fwd = rc[i * 8 + p];
+    fwd -= b;
+    rc[j * 8 + (7 - p)] += b;
+    if (fwd == Cap(0)) {
+      nd[i].parent = kOrphan;
+      orphans_.push_back(i);
+    }
+    i = j;
+  }
+  nd[i].tr += b;
+  if (nd[i].tr == Cap(0)) {
+    nd[i].parent = kOrphan;
+    orphans_.push_back(i);
+  }
+  flow_ += static_cast<Flow>(b);
+}
+
+template <typename Cap>
+void GridMaxFlow<Cap>::AdoptSource(std::int32_t i) {
+  constexpr std::int32_t kInf = std::numeric_limits<std::int32_t>::max();
+  Cap* rc = rc_.data();
+  Node* nd = nodes_.data();
+  std::int32_t d_min = kInf;
+  int k_min = -1;
+  for (int k = 0; k < 8; ++k) {
+    const std::int32_t j = i + off_[k];
+    if (!(rc[j * 8 + (7 - k)] > Cap(0))) continue;  // arc j -> i
+    if (nd[j].sink || nd[j].parent == kFree) continue;
+    std::int32_t d = 0;
+    std::int32_t x = j;
+    for (;;) {
+      if (nd[x].ts == time_) {
+        d += nd[x].dist;
+        break;
+      }
+      const std::uint8_t p = nd[x].parent;
+      ++d;
+      if (p == kTerminal) {
+        nd[x].ts = time_;
+        nd[x].dist = 1;
+        break;
+      }
+      if (p == kOrphan) {
+        d = kInf;
+        break;
+      }
+      x += off_[p];
+    }
+    if (d == kInf) continue;
+    if (d < d_min) {
+      k_min = k;
+      d_min = d;
+    }
+    for (x = j; nd[x].ts != time_; x += off_[nd[x].parent]) {
+      nd[x].ts = time_;
+      nd[x].dist = d--;
+    }
+  }
+  if (k_min >= 0) {
+    nd[i].parent = static_cast<std::uint8_t>(k_min);
+    nd[i].ts = time_;
+    nd[i].dist = d_min + 1;
+    return;
+  }
+  nd[i].parent = kFree;
+  for (int k = 0; k < 8; ++k) {
+    const std::int32_t j = i + off_[k];
+    if (nd[j].sink || nd[j].parent == kFree) continue;
+    if (rc[j * 8 + (7 - k)] > Cap(0)) SetActive(j);
+    if (nd[j].parent == 7 - k) {
+      nd[j].parent = kOrphan;
+      orphans_.push_back(j);
+    }
+  }
+}
+
+template <typename Cap>
+void GridMaxFlow<Cap>::AdoptSink(std::int32_t i) {
+  constexpr std::int32_t kInf = std::numeric_limits<std::int32_t>::max();
+  Cap* rc = rc_.data();
+  Node* nd = nodes_.data();
+  std::int32_t d_min = kInf;
+  int k_min = -1;
+  for (int k = 0; k < 8; ++k) {
+    const std::int32_t j = i + off_[k];
+    if (!(rc[i * 8 + k] > Cap(0))) continue;  // arc i -> j
+    if (!nd[j].sink || nd[j].parent == kFree) continue;
+    std::int32_t d = 0;
+    std::int32_t x = j;
+    for (;;) {
+      if (nd[x].ts == time_) {
+        d += nd[x].dist;
+        break;
+      }
+      const std::uint8_t p = nd[x].parent;
+      ++d;
+      if (p == kTerminal) {
+        nd[x].ts = time_;
+        nd[x].dist = 1;
+        break;
+      }
+      if (p == kOrphan) {
+        d = kInf;
+        break;
+      }
+      x += off_[p];
+    }
+    if (d == kInf) continue;
+    if (d < d_min) {
+      k_min = k;
+      d_min = d;
+    }
+    for (x = j; nd[x].ts != time_; x += off_[nd[x].parent]) {
+      nd[x].ts = time_;
+      nd[x].dist = d--;
+    }
+  }
+  if (k_min >= 0) {
+    nd[i].parent = static_cast<std::uint8_t>(k_min);
+    nd[i].ts = time_;
+    nd[i].dist = d_min + 1;
+    return;
+  }
+  nd[i].parent = kFree;
+  for (int k = 0; k < 8; ++k) {
+    const std::int32_t j = i + off_[k];
+    if (!nd[j].sink || nd[j].parent == kFree) continue;
+    if (rc[i * 8 + k] > Cap(0)) SetActive(j);
+    if (nd[j].parent == 7 - k) {
+      nd[j].parent = kOrphan;
+      orphans_.push_back(j);
+    }
+  }
+}
+
+template <typename Cap>
+typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Solve(const GridGraph8<Cap>& graph) {
+  Init(graph);
+  Cap* rc = rc_.data();
+  Node* nd = nodes_.data();
+  std::int32_t current = -1;
+  for (;;) {
+    std::int32_t i = current;
+    if (i >= 0) {
+      nd[i].next = -1;
+      if (nd[i].parent == kFree) i = -1;
+    }
+    if (i < 0) {
+      i = NextActive();
+      if (i < 0) break;
+    }
+    ++stats_.growth_steps;
+    Node& n = nd[i];
+    int found = -1;
+    if (!n.sink) {
+      const Cap* r = rc + static_cast<std::size_t>(i) * 8;
+      for (int k = 0; k < 8; ++k) {
+        if (!(r[k] > Cap(0))) continue;
+        const std::int32_t j = i + off_[k];
+        Node& m = nd[j];
+        if (m.parent == kFree) {
+          m.sink = 0;
+          m.parent = static_cast<std::uint8_t>(7 - k);
+          m.ts = n.ts;
+          m.dist = n.dist + 1;
+          SetActive(j);
+        } else if (m.sink) {
+          found = k;
+          break;
+        } else if (m.ts <= n.ts && m.dist > n.dist) {
+          m.parent = static_cast<std::uint8_t>(7 - k);
+          m.ts = n.ts;
+          m.dist = n.dist + 1;
+        }
+      }
+    } else {
+      for (int k = 0; k < 8; ++k) {
+        const std::int32_t j = i + off_[k];
+        if (!(rc[static_cast<std::size_t>(j) * 8 + (7 - k)] > Cap(0))) continue;
+        Node& m = nd[j];
+        if (m.parent == kFree) {
+          m.sink = 1;
+          m.parent = static_cast<std::uint8_t>(7 - k);
+          m.ts = n.ts;
+          m.dist = n.dist + 1;
+          SetActive(j);
+        } else if (!m.sink) {
+          found = k;
+          break;
+        } else if (m.ts <= n.ts && m.dist > n.dist) {
+          m.parent = static_cast<std::uint8_t>(7 - k);
+          m.ts = n.ts;
+          m.dist = n.dist + 1;
+        }
+      }
+    }
+    ++time_;
+    if (found < 0) {
+      current = -1;
+      continue;
+    }
+    n.next = i;  // keep i marked active while it is being reprocessed
+    current = i;
+    if (!n.sink) {
+      Augment(i, i + off_[found], found);
+    } else {
+      Augment(i + off_[found], i, 7 - found);
+    }
+    while (orphan_head_ < orphans_.size()) {
+      const std::int32_t o = orphans_[orphan_head_++];
+      ++stats_.orphans;
+      if (nd[o].sink) {
+        AdoptSink(o);
+      } else {
+        AdoptSource(o);
+      }
+    }
+    orphans_.clear();
+    orphan_head_ = 0;
+  }
+  const int w = wp_ - 2;
+  const int h = hp_ - 2;
+  source_side_.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const Node& q = nd[(y + 1) * wp_ + x + 1];
+      source_side_[static_cast<std::size_t>(y) * w + x] = q.parent != kFree && !q.sink;
+    }
+  }
+  return flow_;
+}
+
+template struct GridGraph8<float>;
+template struct GridGraph8<double>;
+template struct GridGraph8<std::int32_t>;
+template class GridMaxFlow<float>;
+template class GridMaxFlow<double>;
+template class GridMaxFlow<std::int32_t>;
+
+}  // namespace armeye
