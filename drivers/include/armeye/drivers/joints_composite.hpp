@@ -1,0 +1,43 @@
+// Several JointBuses seen as one (e.g. joints 1-3 on CAN, 4-5 on Modbus), in configuration order.
+//
+// Every call goes to every part; results are merged in joint order. A fault on any part stops
+// the whole arm: the other parts are disabled (safe stop) in the same Read or Write, and the
+// returned Status names the joint(s) at fault. Not thread-safe.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "armeye/drivers/joints.hpp"
+
+namespace armeye {
+
+class CompositeJointBus final : public JointBus {
+ public:
+  /// `parts` with, for each part, the arm joint index of each of its joints (a permutation of
+  /// 0..N-1 over all parts).
+  struct Part {
+    std::unique_ptr<JointBus> bus;
+    std::vector<std::size_t> joint_index;
+  };
+  explicit CompositeJointBus(std::vector<Part> parts);
+  ~CompositeJointBus() override;
+
+  std::size_t size() const override { return names_.size(); }
+  const std::vector<std::string>& names() const override { return names_; }
+  Status Open() override;
+  Status Enable() override;
+  Status Disable() override;
+  Status ResetFaults() override;
+  Status Read(std::vector<JointState>* states) override;
+  Status Write(const std::vector<double>& target_position_rad) override;
+  void Close() override;
+
+ private:
+  void StopOthers(std::size_t faulty_part);
+  std::vector<Part> parts_;
+  std::vector<std::string> names_;
+  std::vector<bool> stopped_;
+};
+
+}  // namespace armeye
