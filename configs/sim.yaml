@@ -32,9 +32,9 @@ can:
   interface: "virtual:/tmp/armeye-sim.can.sock"
   sync_period_us: 4000        # 250 Hz control cycle
   heartbeat_period_ms: 20
-  heartbeat_timeout_ms: 100
+  heartbeat_timeout_ms: 200   # generous: the simulated drives share a loaded CPU
   sdo_timeout_ms: 100
-  pdo_timeout_cycles: 5
+  pdo_timeout_cycles: 10
 
 modbus:
   tcp: "127.0.0.1:15020"
