@@ -438,6 +438,80 @@ void RefineLevel(const PreparedScan& p, const Level& level, const std::vector<in
   *conf = up_conf.mul(0.5 + 0.5 * local_conf);
 }
 
+/// Intensity normalised by its local 5x5 mean and contrast: (I - mean) / (std + 2), so that
+/// gain and offset changes between frames (auto exposure) cancel.
+cv::Mat NormalizedIntensity(const cv::Mat& gray) {
+  cv::Mat g, mean, sq, sd;
+  gray.convertTo(g, CV_32F);
+  cv::boxFilter(g, mean, CV_32F, cv::Size(5, 5));
+  cv::boxFilter(g.mul(g), sq, CV_32F, cv::Size(5, 5));
+  cv::sqrt(cv::max(sq - mean.mul(mean), 0.0f), sd);
+  return (g - mean) / (sd + 2.0f);
+}
+
+/// Sub-pixel refinement on full-resolution intensities: for each pixel, costs at rho - h, rho,
+/// rho + h from bilinearly sampled normalised intensities (mean of the best k views, absolute
+/// differences), aggregated over 5x5 pixels along the per-pixel hypotheses (so the window
+/// follows slanted surfaces), and the parabola's minimum. Census with nearest sampling alone
+/// locks depths to whole plane steps; this removes that.
+void SubpixelRefine(const PreparedScan& p, const std::vector<int>& views, double h, int best_k,
+                    cv::Mat* rho) {
+  const PinholeCamera& cam = p.camera;
+  const int W = cam.width, H = cam.height, V = static_cast<int>(views.size());
+  const cv::Mat ref = NormalizedIntensity(p.gray[static_cast<std::size_t>(p.reference)]);
+  std::vector<cv::Mat> other;
+  Level level;
+  level.camera = cam;
+  const auto geometry = Geometry(p, level, views);
+  for (int j : views) other.push_back(NormalizedIntensity(p.gray[static_cast<std::size_t>(j)]));
+  constexpr float kUnseen = 1.5f;
+  std::array<cv::Mat, 3> cost;
+  for (auto& c : cost) c.create(H, W, CV_32F);
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    std::vector<float> per(static_cast<std::size_t>(V));
+    for (int y = rows.start; y < rows.end; ++y)
+      for (int x = 0; x < W; ++x) {
+        const float r0 = rho->at<float>(y, x);
+        const float fr = ref.at<float>(y, x);
+        for (int k = 0; k < 3; ++k) {
+          const float r = r0 + static_cast<float>((k - 1) * h);
+          int n = 0;
+          for (int v = 0; v < V; ++v) {
+            const ViewGeometry& g = geometry[static_cast<std::size_t>(v)];
+            const Eigen::Vector3f a =
+                g.M * Eigen::Vector3f(static_cast<float>(x), static_cast<float>(y), 1.0f) + r * g.b;
+            if (!(a.z() > 1e-6f)) continue;
+            const float u = a.x() / a.z(), w = a.y() / a.z();
+            if (!(u >= 0.0f && w >= 0.0f && u <= W - 1.001f && w <= H - 1.001f)) continue;
+            const int u0 = static_cast<int>(u), w0 = static_cast<int>(w);
+            const float du = u - u0, dw = w - w0;
+            const cv::Mat& o = other[static_cast<std::size_t>(v)];
+            const float* row0 = o.ptr<float>(w0);
+            const float* row1 = o.ptr<float>(w0 + 1);
+            const float s = (row0[u0] * (1 - du) + row0[u0 + 1] * du) * (1 - dw) +
+                            (row1[u0] * (1 - du) + row1[u0 + 1] * du) * dw;
+            per[static_cast<std::size_t>(n++)] = std::abs(fr - s);
+          }
+          const int m = std::min(n, best_k);
+          std::partial_sort(per.begin(), per.begin() + m, per.begin() + n);
+          float sum = kUnseen * static_cast<float>(best_k - m);
+          for (int i = 0; i < m; ++i) sum += per[static_cast<std::size_t>(i)];
+          cost[static_cast<std::size_t>(k)].at<float>(y, x) = sum / static_cast<float>(best_k);
+        }
+      }
+  });
+  for (auto& c : cost) cv::boxFilter(c, c, CV_32F, cv::Size(5, 5));
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const float l = cost[0].at<float>(y, x), c = cost[1].at<float>(y, x),
+                  r = cost[2].at<float>(y, x);
+      const float den = l - 2.0f * c + r;
+      if (den > 1e-6f)
+        rho->at<float>(y, x) +=
+            static_cast<float>(h) * std::clamp(0.5f * (l - r) / den, -1.0f, 1.0f);
+    }
+}
+
 /// A copy of the prepared scan with frame `j` as the reference (for the left-right check).
 PreparedScan ReReferenced(const PreparedScan& p, int j) {
   PreparedScan q = p;
@@ -580,6 +654,9 @@ void ReconstructFast(const PreparedScan& p, const DepthOptions& o, DepthResult* 
   }
   if (plan.level > 0) timer.Mark("refine");
   cv::medianBlur(rho, rho, 3);
+  SubpixelRefine(p, views, 0.5 * step, best_k, &rho);
+  SubpixelRefine(p, views, 0.25 * step, best_k, &rho);
+  timer.Mark("subpixel");
   cv::Mat ok = (valid_f > 0.5f) & (conf >= static_cast<float>(std::min(o.min_confidence, 0.3))) &
                (rho > 0.0f);
   out->depth_m = cv::Mat(rho.size(), CV_32F, std::numeric_limits<float>::quiet_NaN());

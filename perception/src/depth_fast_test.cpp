@@ -1,0 +1,142 @@
+// The default method on synthetic scans with exact depth.
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "armeye/perception/depth.hpp"
+#include "depth_testing.hpp"
+
+namespace armeye {
+namespace {
+
+using depth_testing::Patch;
+
+struct Errors {
+  double completeness = 0.0;  // share of gt pixels (away from edges) with an estimate
+  double median_abs_m = 0.0;  // median |z - z_gt|
+  double within_1pct = 0.0;   // share of estimated pixels within 1% of the truth
+};
+
+/// Errors over the ground-truth pixels at least `margin` px from the image border and from any
+/// depth discontinuity of the ground truth.
+Errors Compare(const cv::Mat& est, const cv::Mat& gt, int margin) {
+  cv::Mat gt_valid = gt == gt;
+  cv::Mat dz;
+  cv::Mat g0 = gt.clone();
+  g0.setTo(0.0f, ~gt_valid);
+  cv::Mat gx, gy;
+  cv::Sobel(g0, gx, CV_32F, 1, 0);
+  cv::Sobel(g0, gy, CV_32F, 0, 1);
+  cv::Mat edges = (cv::abs(gx) + cv::abs(gy)) > 0.02f;  // > 5 mm per pixel: a step
+  cv::dilate(edges, edges, cv::Mat(), cv::Point(-1, -1), margin);
+  std::vector<double> errs;
+  int total = 0, within = 0;
+  for (int y = margin; y < gt.rows - margin; ++y)
+    for (int x = margin; x < gt.cols - margin; ++x) {
+      const float g = gt.at<float>(y, x);
+      if (!std::isfinite(g) || edges.at<std::uint8_t>(y, x)) continue;
+      ++total;
+      const float e = est.at<float>(y, x);
+      if (!std::isfinite(e)) continue;
+      errs.push_back(std::abs(e - g));
+      within += std::abs(e - g) <= 0.01 * g ? 1 : 0;
+    }
+  Errors r;
+  if (total == 0 || errs.empty()) return r;
+  r.completeness = static_cast<double>(errs.size()) / total;
+  std::nth_element(errs.begin(), errs.begin() + static_cast<std::ptrdiff_t>(errs.size() / 2),
+                   errs.end());
+  r.median_abs_m = errs[errs.size() / 2];
+  r.within_1pct = static_cast<double>(within) / static_cast<double>(errs.size());
+  return r;
+}
+
+Scan LineScan(const std::vector<Patch>& patches, int frames = 17) {
+  return depth_testing::RenderScan(
+      patches, depth_testing::ThesisCamera(0.5),
+      depth_testing::LinePoses(frames, 0.01, Eigen::Isometry3d::Identity()), frames / 2);
+}
+
+TEST(FastDepth, RecoversAFrontoParallelPlaneToASubMillimetre) {
+  const Scan s = LineScan({depth_testing::FrontoParallel(0.5)});
+  const DepthResult r = ReconstructDepth(s);
+  const Errors e = Compare(r.depth_m, s.ref().gt_depth_m, 8);
+  EXPECT_GT(e.completeness, 0.98);
+  EXPECT_LT(e.median_abs_m, 0.0005);
+  EXPECT_GT(e.within_1pct, 0.99);
+}
+
+TEST(FastDepth, RecoversASlantedPlane) {
+  Patch p;
+  p.origin = Eigen::Vector3d(0, 0, 0.55);
+  const double a = 35.0 * M_PI / 180.0;
+  p.e1 = Eigen::Vector3d(std::cos(a), 0, std::sin(a));  // depth grows to the right
+  const Scan s = LineScan({p});
+  const DepthResult r = ReconstructDepth(s);
+  const Errors e = Compare(r.depth_m, s.ref().gt_depth_m, 8);
+  EXPECT_GT(e.completeness, 0.95);
+  EXPECT_LT(e.median_abs_m, 0.001);
+  EXPECT_GT(e.within_1pct, 0.97);
+}
+
+TEST(FastDepth, KeepsAStepEdgeSharp) {
+  Patch back = depth_testing::FrontoParallel(0.6, 0.003, 1);
+  Patch front = depth_testing::FrontoParallel(0.45, 0.003, 2);
+  front.origin.x() = -0.1;  // covers x in [-0.2, 0]: the left half of the view
+  front.half_u_m = 0.1;
+  const Scan s = LineScan({back, front});
+  const DepthResult r = ReconstructDepth(s);
+  const Errors e = Compare(r.depth_m, s.ref().gt_depth_m, 4);
+  EXPECT_GT(e.completeness, 0.95);
+  EXPECT_LT(e.median_abs_m, 0.001);
+  EXPECT_GT(e.within_1pct, 0.97);
+  // Across the edge (row through the middle), pixels 4 px either side are on the right surface.
+  const int y = s.camera.height / 2;
+  const int edge_x = static_cast<int>(std::lround(s.camera.cx));
+  EXPECT_NEAR(r.depth_m.at<float>(y, edge_x - 4), 0.45, 0.005);
+  EXPECT_NEAR(r.depth_m.at<float>(y, edge_x + 4), 0.6, 0.006);
+}
+
+TEST(FastDepth, WorksOnATwoViewScan) {
+  const Scan s = LineScan({depth_testing::FrontoParallel(0.5)}, 2);
+  const DepthResult r = ReconstructDepth(s);
+  const Errors e = Compare(r.depth_m, s.ref().gt_depth_m, 8);
+  EXPECT_GT(e.completeness, 0.95);
+  EXPECT_LT(e.median_abs_m, 0.002);
+}
+
+TEST(FastDepth, HonoursAGivenDepthRange) {
+  const Scan s = LineScan({depth_testing::FrontoParallel(0.5)}, 5);
+  DepthOptions o;
+  o.min_depth_m = 0.3;
+  o.max_depth_m = 0.9;
+  const DepthResult r = ReconstructDepth(s, o);
+  EXPECT_DOUBLE_EQ(r.min_depth_m, 0.3);
+  EXPECT_DOUBLE_EQ(r.max_depth_m, 0.9);
+  EXPECT_LT(Compare(r.depth_m, s.ref().gt_depth_m, 8).median_abs_m, 0.002);
+}
+
+TEST(FastDepth, HandlesGeneralSixDofMotion) {
+  // Five frames around the reference with rotations of a few degrees and 5-10 cm baselines.
+  std::vector<Eigen::Isometry3d> poses;
+  const double shifts[5][3] = {
+      {-0.08, 0.02, 0.0}, {-0.04, -0.03, 0.02}, {0, 0, 0}, {0.05, 0.03, -0.02}, {0.1, -0.01, 0.01}};
+  for (int i = 0; i < 5; ++i) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translate(Eigen::Vector3d(shifts[i][0], shifts[i][1], shifts[i][2]));
+    T.rotate(Eigen::AngleAxisd(0.03 * (i - 2), Eigen::Vector3d(0.3, 1.0, 0.2).normalized()));
+    poses.push_back(T);
+  }
+  Patch p = depth_testing::FrontoParallel(1.0, 0.006);
+  const Scan s = depth_testing::RenderScan({p}, depth_testing::ThesisCamera(0.5), poses, 2);
+  const DepthResult r = ReconstructDepth(s);
+  const Errors e = Compare(r.depth_m, s.ref().gt_depth_m, 8);
+  EXPECT_GT(e.completeness, 0.9);
+  EXPECT_LT(e.median_abs_m, 0.004);
+}
+
+}  // namespace
+}  // namespace armeye
