@@ -23,6 +23,8 @@ struct ReconstructOptions {
   double min_depth_m = 0.0;
   double max_depth_m = 0.0;
   int max_views = DepthOptions{}.max_views;
+  double sgm_p1 = DepthOptions{}.sgm_p1;
+  double sgm_p2 = DepthOptions{}.sgm_p2;
   bool json = false;
 };
 
@@ -52,6 +54,8 @@ void SetupReconstruct(CLI::App& app, Run& run) {
   app.add_option("--min-depth", opt->min_depth_m, "Nearest depth searched, m (0 = automatic)");
   app.add_option("--max-depth", opt->max_depth_m, "Farthest depth searched, m (0 = automatic)");
   app.add_option("--max-views", opt->max_views, "fast: other views matched (0 = all)");
+  app.add_option("--sgm-p1", opt->sgm_p1, "fast: SGM penalty for one-plane steps (census bits)");
+  app.add_option("--sgm-p2", opt->sgm_p2, "fast: SGM penalty for larger jumps (census bits)");
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(
       "Writes depth.png (uint16 in the scan's depth_unit_m, 0 = none), confidence.png (8-bit, "
@@ -64,6 +68,8 @@ void SetupReconstruct(CLI::App& app, Run& run) {
     o.min_depth_m = opt->min_depth_m;
     o.max_depth_m = opt->max_depth_m;
     o.max_views = opt->max_views;
+    o.sgm_p1 = opt->sgm_p1;
+    o.sgm_p2 = opt->sgm_p2;
     std::string why;
     if (!o.IsValid(&why)) throw std::runtime_error("reconstruct: " + why);
     DepthResult r;

@@ -329,6 +329,7 @@ std::vector<Level> BuildPyramid(const PreparedScan& p, const std::vector<int>& f
     L.camera = cam;
     L.ref_gray = imgs[static_cast<std::size_t>(p.reference)];
     L.census.resize(p.gray.size() + 1);
+    if (l == 0 && top > 0) continue;  // level 0 is refined on intensities, not census
     // Slot 0 is the reference; slot j + 1 frame j (so SweepCosts finds the reference at 0).
     L.census[0] = Census(L.ref_gray);
     for (int j : frames)
@@ -449,53 +450,76 @@ cv::Mat NormalizedIntensity(const cv::Mat& gray) {
   return (g - mean) / (sd + 2.0f);
 }
 
+/// Normalised full-resolution images of the reference and the matched views, with geometry.
+struct SubpixelInputs {
+  cv::Mat ref;
+  std::vector<cv::Mat> views;
+  std::vector<ViewGeometry> geometry;
+};
+
+SubpixelInputs MakeSubpixelInputs(const PreparedScan& p, const std::vector<int>& views) {
+  SubpixelInputs in;
+  Level level;
+  level.camera = p.camera;
+  in.geometry = Geometry(p, level, views);
+  in.ref = NormalizedIntensity(p.gray[static_cast<std::size_t>(p.reference)]);
+  in.views.resize(views.size());
+  cv::parallel_for_(cv::Range(0, static_cast<int>(views.size())), [&](const cv::Range& r) {
+    for (int i = r.start; i < r.end; ++i)
+      in.views[static_cast<std::size_t>(i)] =
+          NormalizedIntensity(p.gray[static_cast<std::size_t>(views[static_cast<std::size_t>(i)])]);
+  });
+  return in;
+}
+
 /// Sub-pixel refinement on full-resolution intensities: for each pixel, costs at rho - h, rho,
 /// rho + h from bilinearly sampled normalised intensities (mean of the best k views, absolute
-/// differences), aggregated over 5x5 pixels along the per-pixel hypotheses (so the window
-/// follows slanted surfaces), and the parabola's minimum. Census with nearest sampling alone
-/// locks depths to whole plane steps; this removes that.
-void SubpixelRefine(const PreparedScan& p, const std::vector<int>& views, double h, int best_k,
-                    cv::Mat* rho) {
-  const PinholeCamera& cam = p.camera;
-  const int W = cam.width, H = cam.height, V = static_cast<int>(views.size());
-  const cv::Mat ref = NormalizedIntensity(p.gray[static_cast<std::size_t>(p.reference)]);
-  std::vector<cv::Mat> other;
-  Level level;
-  level.camera = cam;
-  const auto geometry = Geometry(p, level, views);
-  for (int j : views) other.push_back(NormalizedIntensity(p.gray[static_cast<std::size_t>(j)]));
+/// differences, unseen views at a fixed penalty), aggregated over 5x5 pixels along the per-pixel
+/// hypotheses (so the window follows slanted surfaces), then the parabola's minimum (moved at
+/// most h). Census with nearest sampling alone locks depths to whole plane steps; this removes it.
+void SubpixelRefine(const SubpixelInputs& in, double h, int best_k, cv::Mat* rho) {
+  const int W = in.ref.cols, H = in.ref.rows, V = static_cast<int>(in.views.size());
   constexpr float kUnseen = 1.5f;
   std::array<cv::Mat, 3> cost;
   for (auto& c : cost) c.create(H, W, CV_32F);
+  const float hf = static_cast<float>(h);
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
-    std::vector<float> per(static_cast<std::size_t>(V));
+    std::vector<float> per(static_cast<std::size_t>(V) * 3);
+    std::array<int, 3> n{};
     for (int y = rows.start; y < rows.end; ++y)
       for (int x = 0; x < W; ++x) {
         const float r0 = rho->at<float>(y, x);
-        const float fr = ref.at<float>(y, x);
-        for (int k = 0; k < 3; ++k) {
-          const float r = r0 + static_cast<float>((k - 1) * h);
-          int n = 0;
-          for (int v = 0; v < V; ++v) {
-            const ViewGeometry& g = geometry[static_cast<std::size_t>(v)];
-            const Eigen::Vector3f a =
-                g.M * Eigen::Vector3f(static_cast<float>(x), static_cast<float>(y), 1.0f) + r * g.b;
-            if (!(a.z() > 1e-6f)) continue;
-            const float u = a.x() / a.z(), w = a.y() / a.z();
+        const float fr = in.ref.at<float>(y, x);
+        n = {0, 0, 0};
+        for (int v = 0; v < V; ++v) {
+          const ViewGeometry& g = in.geometry[static_cast<std::size_t>(v)];
+          const float ax = g.M(0, 0) * x + g.M(0, 1) * y + g.M(0, 2);
+          const float ay = g.M(1, 0) * x + g.M(1, 1) * y + g.M(1, 2);
+          const float az = g.M(2, 0) * x + g.M(2, 1) * y + g.M(2, 2);
+          const cv::Mat& o = in.views[static_cast<std::size_t>(v)];
+          for (int k = 0; k < 3; ++k) {
+            const float r = r0 + static_cast<float>(k - 1) * hf;
+            const float z = az + r * g.b.z();
+            if (!(z > 1e-6f)) continue;
+            const float u = (ax + r * g.b.x()) / z, w = (ay + r * g.b.y()) / z;
             if (!(u >= 0.0f && w >= 0.0f && u <= W - 1.001f && w <= H - 1.001f)) continue;
             const int u0 = static_cast<int>(u), w0 = static_cast<int>(w);
             const float du = u - u0, dw = w - w0;
-            const cv::Mat& o = other[static_cast<std::size_t>(v)];
             const float* row0 = o.ptr<float>(w0);
             const float* row1 = o.ptr<float>(w0 + 1);
             const float s = (row0[u0] * (1 - du) + row0[u0 + 1] * du) * (1 - dw) +
                             (row1[u0] * (1 - du) + row1[u0 + 1] * du) * dw;
-            per[static_cast<std::size_t>(n++)] = std::abs(fr - s);
+            per[static_cast<std::size_t>(k) * V + n[static_cast<std::size_t>(k)]++] =
+                std::abs(fr - s);
           }
-          const int m = std::min(n, best_k);
-          std::partial_sort(per.begin(), per.begin() + m, per.begin() + n);
+        }
+        for (int k = 0; k < 3; ++k) {
+          float* first = &per[static_cast<std::size_t>(k) * V];
+          const int nk = n[static_cast<std::size_t>(k)];
+          const int m = std::min(nk, best_k);
+          if (m < nk) std::nth_element(first, first + m, first + nk);
           float sum = kUnseen * static_cast<float>(best_k - m);
-          for (int i = 0; i < m; ++i) sum += per[static_cast<std::size_t>(i)];
+          for (int i = 0; i < m; ++i) sum += first[i];
           cost[static_cast<std::size_t>(k)].at<float>(y, x) = sum / static_cast<float>(best_k);
         }
       }
@@ -506,9 +530,7 @@ void SubpixelRefine(const PreparedScan& p, const std::vector<int>& views, double
       const float l = cost[0].at<float>(y, x), c = cost[1].at<float>(y, x),
                   r = cost[2].at<float>(y, x);
       const float den = l - 2.0f * c + r;
-      if (den > 1e-6f)
-        rho->at<float>(y, x) +=
-            static_cast<float>(h) * std::clamp(0.5f * (l - r) / den, -1.0f, 1.0f);
+      if (den > 1e-6f) rho->at<float>(y, x) += hf * std::clamp(0.5f * (l - r) / den, -1.0f, 1.0f);
     }
 }
 
@@ -645,17 +667,29 @@ void ReconstructFast(const PreparedScan& p, const DepthOptions& o, DepthResult* 
   double step = plan.step;
   cv::Mat valid_f;
   valid.convertTo(valid_f, CV_32F, 1.0 / 255.0);
-  for (int l = plan.level - 1; l >= 0; --l) {
+  // Census band refinement down to level 1; level 0 is refined on intensities only.
+  for (int l = plan.level - 1; l >= 1; --l) {
     step *= 0.5;
     const Level& level = levels[static_cast<std::size_t>(l)];
     RefineLevel(p, level, views, step, best_k, &rho, &conf);
     cv::resize(valid_f, valid_f, cv::Size(level.camera.width, level.camera.height), 0, 0,
                cv::INTER_NEAREST);
   }
-  if (plan.level > 0) timer.Mark("refine");
+  if (plan.level > 0) {
+    step *= 0.5;
+    const cv::Size full = p.camera.size();
+    cv::resize(rho, rho, full, 0, 0, cv::INTER_NEAREST);
+    cv::resize(conf, conf, full, 0, 0, cv::INTER_LINEAR);
+    cv::resize(valid_f, valid_f, full, 0, 0, cv::INTER_NEAREST);
+    timer.Mark("refine");
+  }
   cv::medianBlur(rho, rho, 3);
-  SubpixelRefine(p, views, 0.5 * step, best_k, &rho);
-  SubpixelRefine(p, views, 0.25 * step, best_k, &rho);
+  const SubpixelInputs sub = MakeSubpixelInputs(p, views);
+  // After a coarse start the estimate may be a whole step off; after a full-resolution SGM
+  // only the sub-step remains.
+  const double h = plan.level > 0 ? step : 0.5 * step;
+  SubpixelRefine(sub, h, best_k, &rho);
+  SubpixelRefine(sub, 0.5 * h, best_k, &rho);
   timer.Mark("subpixel");
   cv::Mat ok = (valid_f > 0.5f) & (conf >= static_cast<float>(std::min(o.min_confidence, 0.3))) &
                (rho > 0.0f);

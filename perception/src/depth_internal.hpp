@@ -29,7 +29,7 @@ PreparedScan Prepare(const Scan& scan);
 
 /// Estimates [min, max] depth of the reference view by tracking corners into up to three other
 /// views (pyramidal Lucas-Kanade with a forward-backward check) and triangulating them
-/// (eqs. 2.2-2.5); robust 2nd/98th percentiles. False when too few points triangulate.
+/// (eqs. 2.2-2.5); robust 4th/96th percentiles. False when too few points triangulate.
 bool EstimateDepthRange(const PreparedScan& prepared, double* min_depth_m, double* max_depth_m);
 
 /// Other frames chosen for matching: farthest-point sampling of camera centres with the

@@ -150,7 +150,16 @@ double DisparitySpanPx(const PreparedScan& p, int j, double rho_min, double rho_
 }
 
 bool EstimateDepthRange(const PreparedScan& p, double* min_depth_m, double* max_depth_m) {
-  const cv::Mat& ref = p.gray[static_cast<std::size_t>(p.reference)];
+  // Large images are tracked at 400-800 px width: the range needs a few hundred good points.
+  int shrink = 0;
+  while ((p.camera.width >> (shrink + 1)) >= 400) ++shrink;
+  const double scale = 1.0 / (1 << shrink);
+  auto down = [&](const cv::Mat& img) {
+    cv::Mat d = img;
+    for (int i = 0; i < shrink; ++i) cv::pyrDown(d, d);
+    return d;
+  };
+  const cv::Mat ref = down(p.gray[static_cast<std::size_t>(p.reference)]);
   std::vector<cv::Point2f> corners;
   cv::goodFeaturesToTrack(ref, corners, 800, 0.005, 5);
   if (corners.size() < 10) return false;
@@ -161,10 +170,10 @@ bool EstimateDepthRange(const PreparedScan& p, double* min_depth_m, double* max_
   });
   std::vector<int> use = {views.back()};
   if (views.size() >= 3) use.push_back(views[views.size() / 2]);
-  const Eigen::Matrix3d K_inv = p.camera.KEigen().inverse();
+  const Eigen::Matrix3d K_inv = p.camera.Scaled(scale).KEigen().inverse();
   std::vector<double> depths;
   for (int j : use) {
-    const cv::Mat& other = p.gray[static_cast<std::size_t>(j)];
+    const cv::Mat other = down(p.gray[static_cast<std::size_t>(j)]);
     std::vector<cv::Point2f> fwd, back;
     std::vector<uchar> st1, st2;
     std::vector<float> err;
@@ -182,8 +191,8 @@ bool EstimateDepthRange(const PreparedScan& p, double* min_depth_m, double* max_
   }
   if (depths.size() < 10) return false;
   std::sort(depths.begin(), depths.end());
-  *min_depth_m = depths[static_cast<std::size_t>(0.02 * (depths.size() - 1))];
-  *max_depth_m = depths[static_cast<std::size_t>(0.98 * (depths.size() - 1))];
+  *min_depth_m = depths[static_cast<std::size_t>(0.04 * (depths.size() - 1))];
+  *max_depth_m = depths[static_cast<std::size_t>(0.96 * (depths.size() - 1))];
   return *max_depth_m > *min_depth_m;
 }
 

@@ -62,7 +62,7 @@ struct DepthOptions {
   int max_pyramid_levels = 3;
   /// Number of other views used (evenly spread over the baseline range, always including the
   /// widest on each side); 0 = all.
-  int max_views = 8;
+  int max_views = 6;
   /// The fused cost is the mean of the best ceil(best_view_fraction * views) view costs (>= 1).
   double best_view_fraction = 0.5;
   /// Semi-global penalties, in census-Hamming units per pixel step (small / large jumps).
