@@ -475,8 +475,9 @@ SubpixelInputs MakeSubpixelInputs(const PreparedScan& p, const std::vector<int>&
 /// Sub-pixel refinement on full-resolution intensities: for each pixel, costs at rho - h, rho,
 /// rho + h from bilinearly sampled normalised intensities (mean of the best k views, absolute
 /// differences, unseen views at a fixed penalty), aggregated over 5x5 pixels along the per-pixel
-/// hypotheses (so the window follows slanted surfaces), then the parabola's minimum (moved at
-/// most h). Census with nearest sampling alone locks depths to whole plane steps; this removes it.
+/// hypotheses (so the window follows slanted surfaces), then the minimum of an equiangular fit
+/// (moved at most h). Census with nearest sampling alone locks depths to whole plane steps; this
+/// removes it.
 void SubpixelRefine(const SubpixelInputs& in, double h, int best_k, cv::Mat* rho) {
   const int W = in.ref.cols, H = in.ref.rows, V = static_cast<int>(in.views.size());
   constexpr float kUnseen = 1.5f;
@@ -529,8 +530,10 @@ void SubpixelRefine(const SubpixelInputs& in, double h, int best_k, cv::Mat* rho
     for (int x = 0; x < W; ++x) {
       const float l = cost[0].at<float>(y, x), c = cost[1].at<float>(y, x),
                   r = cost[2].at<float>(y, x);
-      const float den = l - 2.0f * c + r;
-      if (den > 1e-6f) rho->at<float>(y, x) += hf * std::clamp(0.5f * (l - r) / den, -1.0f, 1.0f);
+      // Equiangular (V) fit: absolute-difference costs are V-shaped about their minimum, and a
+      // parabola through them is biased toward the middle sample.
+      const float den = 2.0f * (std::max(l, r) - c);
+      if (den > 1e-6f) rho->at<float>(y, x) += hf * std::clamp((l - r) / den, -1.0f, 1.0f);
     }
 }
 
