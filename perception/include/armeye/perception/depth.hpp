@@ -67,7 +67,7 @@ struct DepthOptions {
   double best_view_fraction = 0.5;
   /// Semi-global penalties, in census-Hamming units per pixel step (small / large jumps).
   double sgm_p1 = 8.0;
-  double sgm_p2 = 48.0;
+  double sgm_p2 = 64.0;
   /// Pixels whose confidence is below this are dropped (0 keeps every estimate).
   double min_confidence = 0.1;
   /// Holes up to this many pixels (connected) are filled from their background side; 0 = off.
