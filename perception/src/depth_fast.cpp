@@ -329,6 +329,7 @@ std::vector<Level> BuildPyramid(const PreparedScan& p, const std::vector<int>& f
     L.camera = cam;
     L.ref_gray = imgs[static_cast<std::size_t>(p.reference)];
     L.census.resize(p.gray.size() + 1);
+    if (l == 0 && top > 0) continue;  // level 0 is refined on intensities, not census
     // Slot 0 is the reference; slot j + 1 frame j (so SweepCosts finds the reference at 0).
     L.census[0] = Census(L.ref_gray);
     for (int j : frames)
@@ -436,6 +437,104 @@ void RefineLevel(const PreparedScan& p, const Level& level, const std::vector<in
   *rho = base + index * step;
   // A winner at the band's end means the coarse estimate was off: keep it but trust it less.
   *conf = up_conf.mul(0.5 + 0.5 * local_conf);
+}
+
+/// Intensity normalised by its local 5x5 mean and contrast: (I - mean) / (std + 2), so that
+/// gain and offset changes between frames (auto exposure) cancel.
+cv::Mat NormalizedIntensity(const cv::Mat& gray) {
+  cv::Mat g, mean, sq, sd;
+  gray.convertTo(g, CV_32F);
+  cv::boxFilter(g, mean, CV_32F, cv::Size(5, 5));
+  cv::boxFilter(g.mul(g), sq, CV_32F, cv::Size(5, 5));
+  cv::sqrt(cv::max(sq - mean.mul(mean), 0.0f), sd);
+  return (g - mean) / (sd + 2.0f);
+}
+
+/// Normalised full-resolution images of the reference and the matched views, with geometry.
+struct SubpixelInputs {
+  cv::Mat ref;
+  std::vector<cv::Mat> views;
+  std::vector<ViewGeometry> geometry;
+};
+
+SubpixelInputs MakeSubpixelInputs(const PreparedScan& p, const std::vector<int>& views) {
+  SubpixelInputs in;
+  Level level;
+  level.camera = p.camera;
+  in.geometry = Geometry(p, level, views);
+  in.ref = NormalizedIntensity(p.gray[static_cast<std::size_t>(p.reference)]);
+  in.views.resize(views.size());
+  cv::parallel_for_(cv::Range(0, static_cast<int>(views.size())), [&](const cv::Range& r) {
+    for (int i = r.start; i < r.end; ++i)
+      in.views[static_cast<std::size_t>(i)] =
+          NormalizedIntensity(p.gray[static_cast<std::size_t>(views[static_cast<std::size_t>(i)])]);
+  });
+  return in;
+}
+
+/// Sub-pixel refinement on full-resolution intensities: for each pixel, costs at rho - h, rho,
+/// rho + h from bilinearly sampled normalised intensities (mean of the best k views, absolute
+/// differences, unseen views at a fixed penalty), aggregated over 5x5 pixels along the per-pixel
+/// hypotheses (so the window follows slanted surfaces), then the minimum of an equiangular fit
+/// (moved at most h). Census with nearest sampling alone locks depths to whole plane steps; this
+/// removes it.
+void SubpixelRefine(const SubpixelInputs& in, double h, int best_k, cv::Mat* rho) {
+  const int W = in.ref.cols, H = in.ref.rows, V = static_cast<int>(in.views.size());
+  constexpr float kUnseen = 1.5f;
+  std::array<cv::Mat, 3> cost;
+  for (auto& c : cost) c.create(H, W, CV_32F);
+  const float hf = static_cast<float>(h);
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    std::vector<float> per(static_cast<std::size_t>(V) * 3);
+    std::array<int, 3> n{};
+    for (int y = rows.start; y < rows.end; ++y)
+      for (int x = 0; x < W; ++x) {
+        const float r0 = rho->at<float>(y, x);
+        const float fr = in.ref.at<float>(y, x);
+        n = {0, 0, 0};
+        for (int v = 0; v < V; ++v) {
+          const ViewGeometry& g = in.geometry[static_cast<std::size_t>(v)];
+          const float ax = g.M(0, 0) * x + g.M(0, 1) * y + g.M(0, 2);
+          const float ay = g.M(1, 0) * x + g.M(1, 1) * y + g.M(1, 2);
+          const float az = g.M(2, 0) * x + g.M(2, 1) * y + g.M(2, 2);
+          const cv::Mat& o = in.views[static_cast<std::size_t>(v)];
+          for (int k = 0; k < 3; ++k) {
+            const float r = r0 + static_cast<float>(k - 1) * hf;
+            const float z = az + r * g.b.z();
+            if (!(z > 1e-6f)) continue;
+            const float u = (ax + r * g.b.x()) / z, w = (ay + r * g.b.y()) / z;
+            if (!(u >= 0.0f && w >= 0.0f && u <= W - 1.001f && w <= H - 1.001f)) continue;
+            const int u0 = static_cast<int>(u), w0 = static_cast<int>(w);
+            const float du = u - u0, dw = w - w0;
+            const float* row0 = o.ptr<float>(w0);
+            const float* row1 = o.ptr<float>(w0 + 1);
+            const float s = (row0[u0] * (1 - du) + row0[u0 + 1] * du) * (1 - dw) +
+                            (row1[u0] * (1 - du) + row1[u0 + 1] * du) * dw;
+            per[static_cast<std::size_t>(k) * V + n[static_cast<std::size_t>(k)]++] =
+                std::abs(fr - s);
+          }
+        }
+        for (int k = 0; k < 3; ++k) {
+          float* first = &per[static_cast<std::size_t>(k) * V];
+          const int nk = n[static_cast<std::size_t>(k)];
+          const int m = std::min(nk, best_k);
+          if (m < nk) std::nth_element(first, first + m, first + nk);
+          float sum = kUnseen * static_cast<float>(best_k - m);
+          for (int i = 0; i < m; ++i) sum += first[i];
+          cost[static_cast<std::size_t>(k)].at<float>(y, x) = sum / static_cast<float>(best_k);
+        }
+      }
+  });
+  for (auto& c : cost) cv::boxFilter(c, c, CV_32F, cv::Size(5, 5));
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const float l = cost[0].at<float>(y, x), c = cost[1].at<float>(y, x),
+                  r = cost[2].at<float>(y, x);
+      // Equiangular (V) fit: absolute-difference costs are V-shaped about their minimum, and a
+      // parabola through them is biased toward the middle sample.
+      const float den = 2.0f * (std::max(l, r) - c);
+      if (den > 1e-6f) rho->at<float>(y, x) += hf * std::clamp((l - r) / den, -1.0f, 1.0f);
+    }
 }
 
 /// A copy of the prepared scan with frame `j` as the reference (for the left-right check).
@@ -571,15 +670,30 @@ void ReconstructFast(const PreparedScan& p, const DepthOptions& o, DepthResult* 
   double step = plan.step;
   cv::Mat valid_f;
   valid.convertTo(valid_f, CV_32F, 1.0 / 255.0);
-  for (int l = plan.level - 1; l >= 0; --l) {
+  // Census band refinement down to level 1; level 0 is refined on intensities only.
+  for (int l = plan.level - 1; l >= 1; --l) {
     step *= 0.5;
     const Level& level = levels[static_cast<std::size_t>(l)];
     RefineLevel(p, level, views, step, best_k, &rho, &conf);
     cv::resize(valid_f, valid_f, cv::Size(level.camera.width, level.camera.height), 0, 0,
                cv::INTER_NEAREST);
   }
-  if (plan.level > 0) timer.Mark("refine");
+  if (plan.level > 0) {
+    step *= 0.5;
+    const cv::Size full = p.camera.size();
+    cv::resize(rho, rho, full, 0, 0, cv::INTER_NEAREST);
+    cv::resize(conf, conf, full, 0, 0, cv::INTER_LINEAR);
+    cv::resize(valid_f, valid_f, full, 0, 0, cv::INTER_NEAREST);
+    timer.Mark("refine");
+  }
   cv::medianBlur(rho, rho, 3);
+  const SubpixelInputs sub = MakeSubpixelInputs(p, views);
+  // After a coarse start the estimate may be a whole step off; after a full-resolution SGM
+  // only the sub-step remains.
+  const double h = plan.level > 0 ? step : 0.5 * step;
+  SubpixelRefine(sub, h, best_k, &rho);
+  SubpixelRefine(sub, 0.5 * h, best_k, &rho);
+  timer.Mark("subpixel");
   cv::Mat ok = (valid_f > 0.5f) & (conf >= static_cast<float>(std::min(o.min_confidence, 0.3))) &
                (rho > 0.0f);
   out->depth_m = cv::Mat(rho.size(), CV_32F, std::numeric_limits<float>::quiet_NaN());

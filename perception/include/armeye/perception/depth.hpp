@@ -62,12 +62,12 @@ struct DepthOptions {
   int max_pyramid_levels = 3;
   /// Number of other views used (evenly spread over the baseline range, always including the
   /// widest on each side); 0 = all.
-  int max_views = 8;
+  int max_views = 6;
   /// The fused cost is the mean of the best ceil(best_view_fraction * views) view costs (>= 1).
   double best_view_fraction = 0.5;
   /// Semi-global penalties, in census-Hamming units per pixel step (small / large jumps).
   double sgm_p1 = 8.0;
-  double sgm_p2 = 48.0;
+  double sgm_p2 = 64.0;
   /// Pixels whose confidence is below this are dropped (0 keeps every estimate).
   double min_confidence = 0.1;
   /// Holes up to this many pixels (connected) are filled from their background side; 0 = off.
