@@ -1,80 +1,71 @@
 // Internal: 8-connected component labelling with a caller-given joining rule, shared by the
-// cluster components (step 3), the merging of handle components and the speck rejection.
+// cluster components (step 3) and the speck rejection.
 #pragma once
 
-#include <numeric>
-#include <vector>
+#include <algorithm>
 
 namespace armeye::detail {
 
-/// Union-find over pixel indices.
-class DisjointSets {
- public:
-  explicit DisjointSets(int n) : parent_(static_cast<std::size_t>(n)) {
-    std::iota(parent_.begin(), parent_.end(), 0);
-  }
-  int Find(int a) {
-    while (parent_[static_cast<std::size_t>(a)] != a) {
-      int& p = parent_[static_cast<std::size_t>(a)];
-      p = parent_[static_cast<std::size_t>(p)];  // path halving
+/// Labels the 8-connected components of the pixels for which active(i) holds (i = row * cols +
+/// col), inside rows [r0, r1) and columns [c0, c1) of a rows x cols image; two neighbouring
+/// active pixels join when joins(i, j) holds. Writes labels for the rectangle into `labels`
+/// ((c1 - c0) * (r1 - r0) ints, row-major, index (r - r0) * (c1 - c0) + (c - c0)): -1 for inactive
+/// pixels, else 0..n-1 in raster order of each component's first pixel. Returns n.
+template <typename Active, typename Joins>
+int LabelComponents8(int cols, int r0, int r1, int c0, int c1, Active&& active, Joins&& joins,
+                     int* labels) {
+  const int w = c1 - c0, h = r1 - r0;
+  if (w <= 0 || h <= 0) return 0;
+  // labels[k] first holds the parent in a union-find forest (-1 = inactive). Roots are the
+  // smallest index of their set (= the set's first pixel in raster order).
+  int* parent = labels;
+  std::fill(parent, parent + w * h, -1);
+  auto find = [&](int a) {
+    while (parent[a] != a) {
+      int& p = parent[a];
+      p = parent[p];  // path halving
       a = p;
     }
     return a;
-  }
-  void Union(int a, int b) {
-    a = Find(a);
-    b = Find(b);
-    if (a == b) return;
+  };
+  auto unite = [&](int a, int b) {
+    a = find(a);
+    b = find(b);
     if (a < b) {
-      parent_[static_cast<std::size_t>(b)] = a;
-    } else {
-      parent_[static_cast<std::size_t>(a)] = b;
+      parent[b] = a;
+    } else if (b < a) {
+      parent[a] = b;
     }
-  }
-
- private:
-  std::vector<int> parent_;
-};
-
-/// Labels the 8-connected components of the pixels for which active(i) holds (i = row * cols +
-/// col), two neighbouring active pixels joining when joins(i, j) holds. Returns per-pixel labels
-/// (-1 for inactive pixels, else 0..n-1 in raster order of each component's first pixel) and
-/// sets *n_components.
-template <typename Active, typename Joins>
-std::vector<int> LabelComponents8(int rows, int cols, Active&& active, Joins&& joins,
-                                  int* n_components) {
-  const int n = rows * cols;
-  DisjointSets sets(n);
-  std::vector<char> on(static_cast<std::size_t>(n), 0);
-  for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < cols; ++c) {
-      const int i = r * cols + c;
+  };
+  auto on = [&](int k) { return parent[k] >= 0; };
+  for (int r = 0; r < h; ++r) {
+    for (int c = 0; c < w; ++c) {
+      const int k = r * w + c, i = (r + r0) * cols + (c + c0);
       if (!active(i)) continue;
-      on[static_cast<std::size_t>(i)] = 1;
+      parent[k] = k;
       // Already visited neighbours: W, NW, N, NE.
-      if (c > 0 && on[static_cast<std::size_t>(i - 1)] && joins(i, i - 1)) sets.Union(i, i - 1);
+      if (c > 0 && on(k - 1) && joins(i, i - 1)) unite(k, k - 1);
       if (r > 0) {
-        const int up = i - cols;
-        if (c > 0 && on[static_cast<std::size_t>(up - 1)] && joins(i, up - 1))
-          sets.Union(i, up - 1);
-        if (on[static_cast<std::size_t>(up)] && joins(i, up)) sets.Union(i, up);
-        if (c + 1 < cols && on[static_cast<std::size_t>(up + 1)] && joins(i, up + 1))
-          sets.Union(i, up + 1);
+        const int up = k - w, iup = i - cols;
+        if (c > 0 && on(up - 1) && joins(i, iup - 1)) unite(k, up - 1);
+        if (on(up) && joins(i, iup)) unite(k, up);
+        if (c + 1 < w && on(up + 1) && joins(i, iup + 1)) unite(k, up + 1);
       }
     }
   }
-  std::vector<int> labels(static_cast<std::size_t>(n), -1);
-  std::vector<int> root_label(static_cast<std::size_t>(n), -1);
+  // Roots precede their members: one raster pass points every member at its root, a second
+  // turns parents into compact labels in place (a root takes the next label, a member copies
+  // the label already written into its root's slot).
+  const int n = w * h;
+  for (int k = 0; k < n; ++k)
+    if (on(k)) parent[k] = parent[parent[k]];
   int next = 0;
-  for (int i = 0; i < n; ++i) {
-    if (!on[static_cast<std::size_t>(i)]) continue;
-    const int root = sets.Find(i);
-    int& l = root_label[static_cast<std::size_t>(root)];
-    if (l < 0) l = next++;
-    labels[static_cast<std::size_t>(i)] = l;
+  for (int k = 0; k < n; ++k) {
+    const int p = parent[k];
+    if (p < 0) continue;
+    parent[k] = p == k ? next++ : parent[p];
   }
-  *n_components = next;
-  return labels;
+  return next;
 }
 
 }  // namespace armeye::detail

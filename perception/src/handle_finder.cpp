@@ -92,24 +92,47 @@ const char* ToString(HandleStatus status) {
 
 HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
                         const HandleOptions& options) {
+  HandleFinder finder(options);
+  HandleResult result;
+  finder.Find(points_base_m, camera_position_base_m, &result);
+  return result;
+}
+
+HandleFinder::HandleFinder(const HandleOptions& options) : options_(options) {
+  std::string why;
+  if (!options_.IsValid(&why)) throw std::invalid_argument("HandleFinder: options: " + why);
+}
+
+void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
+                        HandleResult* out) {
   if (!points_base_m.empty() && points_base_m.type() != CV_32FC3)
     throw std::invalid_argument("FindHandle: the cloud must be CV_32FC3 (organized, base frame)");
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("FindHandle: options: " + why);
   if (!camera_position_base_m.allFinite())
     throw std::invalid_argument("FindHandle: the camera position is not finite");
+  const HandleOptions& options = options_;
 
-  HandleResult result;
+  // A fresh result that keeps the previous one's image memory.
+  HandleResult& result = *out;
+  {
+    cv::Mat mask = std::move(result.handle_mask), ids = std::move(result.cluster_ids);
+    result = HandleResult{};
+    result.handle_mask = std::move(mask);
+    result.cluster_ids = std::move(ids);
+  }
   const int rows = points_base_m.rows, cols = points_base_m.cols;
-  result.handle_mask = cv::Mat(rows, cols, CV_8U, cv::Scalar(0));
-  result.cluster_ids = cv::Mat(rows, cols, CV_32S, cv::Scalar(-1));
+  result.handle_mask.create(rows, cols, CV_8U);
+  result.handle_mask.setTo(0);
+  result.cluster_ids.create(rows, cols, CV_32S);
+  result.cluster_ids.setTo(-1);
   const cv::Mat pts = points_base_m.isContinuous() ? points_base_m : points_base_m.clone();
   const cv::Vec3f* p = pts.ptr<cv::Vec3f>();
 
   // Step 1: the door line on the x-y projection (eqs. 2.7-2.10).
   auto t0 = Clock::now();
-  std::vector<int> pixel;  // finite point k sits at pixel[k]
-  std::vector<Eigen::Vector2f> xy;
+  std::vector<int>& pixel = pixel_;
+  std::vector<Eigen::Vector2f>& xy = xy_;
+  pixel.clear();
+  xy.clear();
   pixel.reserve(static_cast<std::size_t>(rows * cols));
   xy.reserve(static_cast<std::size_t>(rows * cols));
   int first_row = rows, last_row = -1;
@@ -128,7 +151,7 @@ HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     result.detail =
         std::to_string(n) + " finite points, need " + std::to_string(options.min_points);
     result.timings.door_ms = MsSince(t0);
-    return result;
+    return;
   }
   DoorLine line;
   const bool have_line = FitDoorLine(xy, options.door, &line);
@@ -141,7 +164,7 @@ HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
       << " % of the points (best " << inlier_fraction * 100 << " %)";
     result.detail = s.str();
     result.timings.door_ms = MsSince(t0);
-    return result;
+    return;
   }
   Eigen::Vector2d normal = line.normal;
   if (normal.dot(camera_position_base_m.head<2>() - line.point_m) < 0) normal = -normal;
@@ -151,13 +174,15 @@ HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
 
   // Step 2: mean shift on the offsets along the door normal (eq. 2.11).
   t0 = Clock::now();
-  std::vector<float> offset(static_cast<std::size_t>(n));
+  std::vector<float>& offset = offset_;
+  offset.resize(static_cast<std::size_t>(n));
   const float nx = static_cast<float>(normal.x()), ny = static_cast<float>(normal.y());
   const float d0 = static_cast<float>(result.door_offset_m);
   for (int k = 0; k < n; ++k)
     offset[static_cast<std::size_t>(k)] =
         nx * xy[static_cast<std::size_t>(k)].x() + ny * xy[static_cast<std::size_t>(k)].y() - d0;
-  const MeanShiftResult ms = MeanShift1D(offset, options.mean_shift);
+  MeanShift1D(offset, options.mean_shift, &mean_shift_);
+  const MeanShiftResult& ms = mean_shift_;
   int* cid = result.cluster_ids.ptr<int>();
   for (int k = 0; k < n; ++k)
     cid[pixel[static_cast<std::size_t>(k)]] = ms.labels[static_cast<std::size_t>(k)];
@@ -179,13 +204,13 @@ HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
   if (significant <= 1) {
     result.status = HandleStatus::kSingleCluster;
     result.detail = "one cluster along the door normal: the handle cannot be told from the door";
-    return result;
+    return;
   }
 
   // Step 3: components; remove those touching top and bottom; keep the largest in front.
   t0 = Clock::now();
-  cv::Mat component_ids;
-  std::vector<ComponentStats> stats;
+  cv::Mat& component_ids = component_ids_;
+  std::vector<ComponentStats>& stats = stats_;
   LabelClusterComponents(result.cluster_ids, &component_ids, &stats);
   const int margin = static_cast<int>(std::floor(options.edge_margin_fraction * rows));
   const double door_mode = ms.modes_m[static_cast<std::size_t>(result.door_cluster)];
@@ -196,7 +221,8 @@ HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     return ms.modes_m[static_cast<std::size_t>(s.cluster)] - door_mode >=
            options.min_handle_offset_m;
   };
-  std::vector<char> is_candidate(stats.size(), 0);
+  std::vector<char>& is_candidate = flags_;
+  is_candidate.assign(stats.size(), 0);
   int largest = -1;
   for (std::size_t c = 0; c < stats.size(); ++c) {
     is_candidate[c] = candidate(stats[c]) ? 1 : 0;
@@ -214,32 +240,53 @@ HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
                               std::to_string(stats[static_cast<std::size_t>(largest)].n_pixels) +
                               " points";
     result.timings.components_ms = MsSince(t0);
-    return result;
+    return;
   }
   result.handle_cluster = stats[static_cast<std::size_t>(largest)].cluster;
   const int* comp = component_ids.ptr<int>();
-  cv::Mat handle_pixels(rows, cols, CV_8U, cv::Scalar(0));
+  cv::Mat& handle_pixels = handle_pixels_;
+  handle_pixels.create(rows, cols, CV_8U);
+  handle_pixels.setTo(0);
   std::uint8_t* hp = handle_pixels.ptr<std::uint8_t>();
-  if (options.merge_adjacent_components) {
-    // Candidate components that touch each other in the image form one group; pieces the group
-    // joins only across a 3-D jump are judged by the speck rejection below.
-    int n_groups = 0;
-    const std::vector<int> group = detail::LabelComponents8(
-        rows, cols,
-        [&](int i) { return comp[i] >= 0 && is_candidate[static_cast<std::size_t>(comp[i])]; },
-        [](int, int) { return true; }, &n_groups);
-    int handle_group = -1;
-    for (int i = 0; i < rows * cols && handle_group < 0; ++i)
-      if (comp[i] == largest) handle_group = group[static_cast<std::size_t>(i)];
-    std::set<int> members;
-    for (int i = 0; i < rows * cols; ++i) {
-      if (group[static_cast<std::size_t>(i)] != handle_group) continue;
-      hp[i] = 255;
-      members.insert(comp[i]);
+  // The largest component's pixels (within its bounding rectangle).
+  std::vector<int>& queue = queue_;
+  queue.clear();
+  {
+    const ComponentStats& s = stats[static_cast<std::size_t>(largest)];
+    for (int r = s.min_row; r <= s.max_row; ++r)
+      for (int c = s.min_col; c <= s.max_col; ++c)
+        if (comp[r * cols + c] == largest) {
+          hp[r * cols + c] = 255;
+          queue.push_back(r * cols + c);
+        }
+  }
+  // Flood from it through every candidate pixel: the candidate components that touch it in the
+  // image join it; pieces joined only across a 3-D jump are judged by the speck rejection below.
+  auto flood = [&](auto&& eligible) {
+    int added = 0;
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const int i = queue[q], r = i / cols, c = i % cols;
+      for (int rr = std::max(0, r - 1); rr <= std::min(rows - 1, r + 1); ++rr)
+        for (int cc = std::max(0, c - 1); cc <= std::min(cols - 1, c + 1); ++cc) {
+          const int j = rr * cols + cc;
+          if (hp[j] || !eligible(j)) continue;
+          hp[j] = 255;
+          queue.push_back(j);
+          ++added;
+        }
     }
-    result.confidence.n_merged_components = static_cast<int>(members.size()) - 1;
-  } else {
-    for (int i = 0; i < rows * cols; ++i) hp[i] = comp[i] == largest ? 255 : 0;
+    return added;
+  };
+  if (options.merge_adjacent_components) {
+    std::vector<char> merged(stats.size(), 0);
+    merged[static_cast<std::size_t>(largest)] = 1;
+    flood([&](int j) {
+      if (comp[j] < 0 || !is_candidate[static_cast<std::size_t>(comp[j])]) return false;
+      merged[static_cast<std::size_t>(comp[j])] = 1;
+      return true;
+    });
+    result.confidence.n_merged_components =
+        static_cast<int>(std::count(merged.begin(), merged.end(), 1)) - 1;
   }
   result.confidence.door_noise_m = line.residual_sigma_m;
   if (options.grow_into_door) {
@@ -248,10 +295,7 @@ HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
         std::max(options.grow_min_offset_m, options.grow_sigmas * line.residual_sigma_m);
     const Eigen::Vector3d across(-normal.y(), normal.x(), 0.0);
     double a_lo = INFINITY, a_hi = -INFINITY, u_lo = INFINITY, u_hi = -INFINITY;
-    std::vector<int> queue;
-    for (int i = 0; i < rows * cols; ++i) {
-      if (!hp[i]) continue;
-      queue.push_back(i);
+    for (const int i : queue) {
       const double a = across.x() * p[i][0] + across.y() * p[i][1];
       a_lo = std::min(a_lo, a);
       a_hi = std::max(a_hi, a);
@@ -259,38 +303,25 @@ HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
       u_hi = std::max(u_hi, static_cast<double>(p[i][2]));
     }
     const double g = options.grow_max_distance_m;
-    auto eligible = [&](int i) {
-      if (hp[i] || comp[i] < 0) return false;
+    const int grown = flood([&](int i) {
+      if (comp[i] < 0) return false;
       if (stats[static_cast<std::size_t>(comp[i])].cluster != result.door_cluster) return false;
       if (nx * p[i][0] + ny * p[i][1] - d0 - door_mode < tau) return false;
       const double a = across.x() * p[i][0] + across.y() * p[i][1];
       return a >= a_lo - g && a <= a_hi + g && p[i][2] >= u_lo - g && p[i][2] <= u_hi + g;
-    };
-    int grown = 0;
-    for (std::size_t q = 0; q < queue.size(); ++q) {
-      const int i = queue[q], r = i / cols, c = i % cols;
-      for (int dr = -1; dr <= 1; ++dr)
-        for (int dc = -1; dc <= 1; ++dc) {
-          const int rr = r + dr, cc = c + dc;
-          if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
-          const int j = rr * cols + cc;
-          if (!eligible(j)) continue;
-          hp[j] = 255;
-          queue.push_back(j);
-          ++grown;
-        }
-    }
+    });
     result.confidence.n_grown_points = grown;
   }
-  result.handle_mask =
-      RejectSpecks(pts, handle_pixels, options.specks, &result.confidence.n_speck_points);
+  RejectSpecks(pts, handle_pixels, options.specks, &result.handle_mask,
+               &result.confidence.n_speck_points);
   result.timings.components_ms = MsSince(t0);
 
   // Step 4: the box (eqs. 2.12-2.15) and how sure we are.
   t0 = Clock::now();
-  std::vector<Eigen::Vector3f> handle_points;
+  std::vector<Eigen::Vector3f>& handle_points = handle_points_;
+  handle_points.clear();
   const std::uint8_t* hm = result.handle_mask.ptr<std::uint8_t>();
-  for (int i = 0; i < rows * cols; ++i)
+  for (const int i : queue)  // every handle pixel was queued; specks are 0 in the mask now
     if (hm[i]) handle_points.emplace_back(p[i][0], p[i][1], p[i][2]);
   if (static_cast<int>(handle_points.size()) < options.min_handle_points) {
     result.status = HandleStatus::kNoHandle;
@@ -298,7 +329,7 @@ HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     result.detail = "only " + std::to_string(handle_points.size()) +
                     " handle points are left after removing specks";
     result.timings.box_ms = MsSince(t0);
-    return result;
+    return;
   }
   result.box = FitHandleBox(handle_points, result.door_normal_base, result.door_offset_m);
   result.n_points = static_cast<int>(handle_points.size());
@@ -315,7 +346,6 @@ HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
   conf.fill_fraction = FillFraction(result.box, handle_points, options.fill_cell_m);
   result.status = HandleStatus::kFound;
   result.timings.box_ms = MsSince(t0);
-  return result;
 }
 
 }  // namespace armeye

@@ -10,6 +10,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
 
 #include "handle_components.hpp"
 
@@ -25,12 +26,11 @@ bool Finite(double v) {
   return std::isfinite(v);
 }
 
-// Inliers of the line {p : n . p = d}: |n . p - d| < t (eq. 2.7).
-int CountInliers(const std::vector<float>& x, const std::vector<float>& y, float nx, float ny,
-                 float d, float t) {
+// Inliers of the line {p : n . p = d}: |n . p - d| < t (eq. 2.7); xy interleaved, n points.
+int CountInliers(const float* xy, std::size_t n, float nx, float ny, float d, float t) {
   int count = 0;
-  const std::size_t n = x.size();
-  for (std::size_t i = 0; i < n; ++i) count += std::fabs(nx * x[i] + ny * y[i] - d) < t ? 1 : 0;
+  for (std::size_t i = 0; i < n; ++i)
+    count += std::fabs(nx * xy[2 * i] + ny * xy[2 * i + 1] - d) < t ? 1 : 0;
   return count;
 }
 
@@ -69,11 +69,10 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
   if (!options.IsValid(&why)) throw std::invalid_argument("FitDoorLine: " + why);
   const std::size_t n = points.size();
   if (n < 2) return false;
-  std::vector<float> x(n), y(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    x[i] = points[i].x();
-    y[i] = points[i].y();
-  }
+  static_assert(sizeof(Eigen::Vector2f) == 2 * sizeof(float));
+  const float* xy = points.data()->data();
+  auto x = [xy](std::size_t i) { return xy[2 * i]; };
+  auto y = [xy](std::size_t i) { return xy[2 * i + 1]; };
   const float t = static_cast<float>(options.inlier_threshold_m);
   std::mt19937_64 rng(options.seed);
   std::uniform_int_distribution<std::size_t> pick(0, n - 1);
@@ -87,14 +86,14 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     ++iterations;
     const std::size_t a = pick(rng);
     const std::size_t b = pick(rng);
-    const double dx = static_cast<double>(x[b]) - x[a], dy = static_cast<double>(y[b]) - y[a];
+    const double dx = static_cast<double>(x(b)) - x(a), dy = static_cast<double>(y(b)) - y(a);
     const double len = std::hypot(dx, dy);
     if (len < 1e-9) continue;  // same point twice: no line
     // Eq. 2.8 rotates p_b - p_a by 90 degrees (the printed matrix [0 -1; -1 0] is a reflection,
     // which is not perpendicular; the rotation [0 -1; 1 0] is what the text describes).
     const float nx = static_cast<float>(-dy / len), ny = static_cast<float>(dx / len);
-    const float d = nx * x[a] + ny * y[a];
-    const int count = CountInliers(x, y, nx, ny, d, t);
+    const float d = nx * x(a) + ny * y(a);
+    const int count = CountInliers(xy, n, nx, ny, d, t);
     if (count > best) {
       best = count;
       best_nx = nx;
@@ -119,8 +118,8 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     Eigen::Matrix2d sum_sq = Eigen::Matrix2d::Zero();
     int count = 0;
     for (std::size_t i = 0; i < n; ++i) {
-      if (std::fabs(nx * x[i] + ny * y[i] - d) >= threshold) continue;
-      const Eigen::Vector2d p(x[i], y[i]);
+      if (std::fabs(nx * x(i) + ny * y(i) - d) >= threshold) continue;
+      const Eigen::Vector2d p(x(i), y(i));
       sum += p;
       sum_sq += p * p.transpose();
       ++count;
@@ -139,8 +138,8 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     residuals.clear();
     const std::size_t stride = std::max<std::size_t>(1, n / 20000);
     for (std::size_t i = 0; i < n; i += stride) {
-      if (std::fabs(old_nx * x[i] + old_ny * y[i] - old_d) >= threshold) continue;
-      residuals.push_back(static_cast<float>(std::fabs(nx * x[i] + ny * y[i] - d)));
+      if (std::fabs(old_nx * x(i) + old_ny * y(i) - old_d) >= threshold) continue;
+      residuals.push_back(static_cast<float>(std::fabs(nx * x(i) + ny * y(i) - d)));
     }
     if (!residuals.empty()) {
       auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
@@ -151,7 +150,7 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
   line->normal = Eigen::Vector2d(nx, ny);
   line->point_m = centroid;
   line->n_inliers =
-      CountInliers(x, y, static_cast<float>(nx), static_cast<float>(ny), static_cast<float>(d), t);
+      CountInliers(xy, n, static_cast<float>(nx), static_cast<float>(ny), static_cast<float>(d), t);
   line->iterations = iterations;
   line->residual_sigma_m = sigma;
   return true;
@@ -280,11 +279,22 @@ class KernelGrid {
 }  // namespace
 
 MeanShiftResult MeanShift1D(const std::vector<float>& values, const MeanShiftOptions& o) {
+  MeanShiftResult result;
+  MeanShift1D(values, o, &result);
+  return result;
+}
+
+void MeanShift1D(const std::vector<float>& values, const MeanShiftOptions& o,
+                 MeanShiftResult* out) {
   std::string why;
   if (!o.IsValid(&why)) throw std::invalid_argument("MeanShift1D: " + why);
-  MeanShiftResult result;
+  MeanShiftResult& result = *out;
+  std::vector<int> keep_labels = std::move(result.labels);
+  result = MeanShiftResult{};
+  result.labels = std::move(keep_labels);
+  result.labels.clear();
   const std::size_t n = values.size();
-  if (n == 0) return result;
+  if (n == 0) return;
   double lo = values[0], hi = values[0];
   for (float v : values) {
     if (!std::isfinite(v)) throw std::invalid_argument("MeanShift1D: a value is not finite");
@@ -371,14 +381,15 @@ MeanShiftResult MeanShift1D(const std::vector<float>& values, const MeanShiftOpt
     basins.push_back({basin_lo[m], basin_hi[m], static_cast<int>(m)});
   std::sort(basins.begin(), basins.end(),
             [](const Basin& a, const Basin& b) { return a.lo < b.lo; });
-  std::vector<int> pre_label(n, -1);
+  std::vector<int>& label = result.labels;  // seed-mode index first, final mode index below
+  label.assign(n, -1);
   std::vector<std::pair<std::size_t, double>> individual;
   for (std::size_t i = 0; i < n; ++i) {
     const double v = values[i];
     const auto it = std::upper_bound(basins.begin(), basins.end(), v,
                                      [](double x, const Basin& b) { return x < b.lo; });
     if (it != basins.begin() && v <= std::prev(it)->hi) {
-      pre_label[i] = std::prev(it)->mode;
+      label[i] = std::prev(it)->mode;
     } else {
       individual.emplace_back(i, grid.Climb(v, o.convergence_m, o.max_iterations));
     }
@@ -393,10 +404,9 @@ MeanShiftResult MeanShift1D(const std::vector<float>& values, const MeanShiftOpt
   std::vector<int> seed_to_final(seed_modes.size());
   for (std::size_t m = 0; m < seed_modes.size(); ++m)
     seed_to_final[m] = nearest(result.modes_m, seed_modes[m]);
-  result.labels.assign(n, 0);
   for (std::size_t i = 0; i < n; ++i)
-    if (pre_label[i] >= 0) result.labels[i] = seed_to_final[static_cast<std::size_t>(pre_label[i])];
-  for (const auto& e : individual) result.labels[e.first] = nearest(result.modes_m, e.second);
+    if (label[i] >= 0) label[i] = seed_to_final[static_cast<std::size_t>(label[i])];
+  for (const auto& e : individual) label[e.first] = nearest(result.modes_m, e.second);
 
   const std::size_t n_modes = result.modes_m.size();
   result.counts.assign(n_modes, 0);
@@ -408,7 +418,6 @@ MeanShiftResult MeanShift1D(const std::vector<float>& values, const MeanShiftOpt
       lowest = std::min(lowest, grid.den_at_node(k));
     result.valley_density.push_back(lowest);
   }
-  return result;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -421,17 +430,16 @@ int LabelClusterComponents(const cv::Mat& cluster_ids, cv::Mat* component_ids,
   const cv::Mat ids = cluster_ids.isContinuous() ? cluster_ids : cluster_ids.clone();
   const int rows = ids.rows, cols = ids.cols;
   const int* id = ids.ptr<int>();
-  int n = 0;
-  const std::vector<int> labels = detail::LabelComponents8(
-      rows, cols, [&](int i) { return id[i] >= 0; }, [&](int i, int j) { return id[i] == id[j]; },
-      &n);
-  *component_ids = cv::Mat(rows, cols, CV_32S);
-  std::copy(labels.begin(), labels.end(), component_ids->ptr<int>());
+  component_ids->create(rows, cols, CV_32S);
+  int* labels = component_ids->ptr<int>();
+  const int n = detail::LabelComponents8(
+      cols, 0, rows, 0, cols, [&](int i) { return id[i] >= 0; },
+      [&](int i, int j) { return id[i] == id[j]; }, labels);
   stats->assign(static_cast<std::size_t>(n), ComponentStats{});
   std::vector<char> seen(static_cast<std::size_t>(n), 0);
   for (int r = 0; r < rows; ++r) {
     for (int c = 0; c < cols; ++c) {
-      const int l = labels[static_cast<std::size_t>(r * cols + c)];
+      const int l = labels[r * cols + c];
       if (l < 0) continue;
       ComponentStats& s = (*stats)[static_cast<std::size_t>(l)];
       if (!seen[static_cast<std::size_t>(l)]) {
@@ -517,6 +525,13 @@ bool SpeckOptions::IsValid(std::string* error) const {
 
 cv::Mat RejectSpecks(const cv::Mat& points_base_m, const cv::Mat& mask, const SpeckOptions& options,
                      int* n_removed) {
+  cv::Mat kept;
+  RejectSpecks(points_base_m, mask, options, &kept, n_removed);
+  return kept;
+}
+
+void RejectSpecks(const cv::Mat& points_base_m, const cv::Mat& mask, const SpeckOptions& options,
+                  cv::Mat* kept, int* n_removed) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("RejectSpecks: " + why);
   if (points_base_m.type() != CV_32FC3 || mask.type() != CV_8U ||
@@ -527,42 +542,49 @@ cv::Mat RejectSpecks(const cv::Mat& points_base_m, const cv::Mat& mask, const Sp
   const cv::Vec3f* p = pts.ptr<cv::Vec3f>();
   const std::uint8_t* on = m.ptr<std::uint8_t>();
   const int rows = m.rows, cols = m.cols;
-  auto finite = [&](int i) {
-    return std::isfinite(p[i][0]) && std::isfinite(p[i][1]) && std::isfinite(p[i][2]);
+  auto active = [&](int i) {
+    return on[i] != 0 && std::isfinite(p[i][0]) && std::isfinite(p[i][1]) && std::isfinite(p[i][2]);
   };
-  cv::Mat kept(rows, cols, CV_8U, cv::Scalar(0));
-  std::uint8_t* out = kept.ptr<std::uint8_t>();
+  kept->create(rows, cols, CV_8U);
+  kept->setTo(0);
+  std::uint8_t* out = kept->ptr<std::uint8_t>();
+  // Only the mask's bounding rectangle matters.
+  const cv::Rect roi = cv::boundingRect(m);
   int total = 0;
-  for (int i = 0; i < rows * cols; ++i) total += on[i] && finite(i) ? 1 : 0;
+  for (int r = roi.y; r < roi.y + roi.height; ++r)
+    for (int c = roi.x; c < roi.x + roi.width; ++c) total += active(r * cols + c) ? 1 : 0;
   if (!options.enabled) {
-    for (int i = 0; i < rows * cols; ++i) out[i] = on[i] && finite(i) ? 255 : 0;
+    for (int r = roi.y; r < roi.y + roi.height; ++r)
+      for (int c = roi.x; c < roi.x + roi.width; ++c)
+        out[r * cols + c] = active(r * cols + c) ? 255 : 0;
     if (n_removed) *n_removed = 0;
-    return kept;
+    return;
   }
   const float jump2 = static_cast<float>(options.max_jump_m * options.max_jump_m);
-  int n = 0;
-  const std::vector<int> labels = detail::LabelComponents8(
-      rows, cols, [&](int i) { return on[i] != 0 && finite(i); },
+  std::vector<int> labels(static_cast<std::size_t>(roi.area()));
+  const int n = detail::LabelComponents8(
+      cols, roi.y, roi.y + roi.height, roi.x, roi.x + roi.width, active,
       [&](int i, int j) {
         const cv::Vec3f d = p[i] - p[j];
         return d.dot(d) <= jump2;
       },
-      &n);
+      labels.data());
   std::vector<int> size(static_cast<std::size_t>(n), 0);
   for (int l : labels)
     if (l >= 0) ++size[static_cast<std::size_t>(l)];
   const int largest = n > 0 ? *std::max_element(size.begin(), size.end()) : 0;
   const double keep_from = options.min_piece_fraction * largest;
   int n_kept = 0;
-  for (int i = 0; i < rows * cols; ++i) {
-    const int l = labels[static_cast<std::size_t>(i)];
-    if (l >= 0 && size[static_cast<std::size_t>(l)] >= keep_from) {
-      out[i] = 255;
-      ++n_kept;
+  for (int r = 0; r < roi.height; ++r) {
+    for (int c = 0; c < roi.width; ++c) {
+      const int l = labels[static_cast<std::size_t>(r * roi.width + c)];
+      if (l >= 0 && size[static_cast<std::size_t>(l)] >= keep_from) {
+        out[(r + roi.y) * cols + c + roi.x] = 255;
+        ++n_kept;
+      }
     }
   }
   if (n_removed) *n_removed = total - n_kept;
-  return kept;
 }
 
 }  // namespace armeye

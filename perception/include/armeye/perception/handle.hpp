@@ -132,6 +132,33 @@ struct HandleResult {
   bool found() const { return status == HandleStatus::kFound; }
 };
 
+/// The handle finder for a loop (the daemon): it keeps its buffers, and reuses *result's images,
+/// between calls, so same-size clouds cost no allocation after the first. Not thread-safe: one
+/// finder per thread.
+class HandleFinder {
+ public:
+  /// Throws std::invalid_argument when the options are invalid.
+  explicit HandleFinder(const HandleOptions& options = {});
+
+  /// FindHandle into *result (the previous call's result, images included, is overwritten).
+  void Find(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
+            HandleResult* result);
+
+  const HandleOptions& options() const { return options_; }
+
+ private:
+  HandleOptions options_;
+  std::vector<int> pixel_;  // finite point k sits at pixel index pixel_[k]
+  std::vector<Eigen::Vector2f> xy_;
+  std::vector<float> offset_;
+  std::vector<int> queue_;
+  std::vector<char> flags_;
+  std::vector<Eigen::Vector3f> handle_points_;
+  MeanShiftResult mean_shift_;
+  cv::Mat component_ids_, handle_pixels_;
+  std::vector<ComponentStats> stats_;
+};
+
 /// Localizes the door handle in an organized base-frame cloud (thesis 2.3, steps 1-4).
 /// `camera_position_base_m` orients the door normal toward the camera.
 /// Throws std::invalid_argument when points_base_m is neither empty nor CV_32FC3 or the options

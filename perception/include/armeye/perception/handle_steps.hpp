@@ -115,6 +115,10 @@ struct MeanShiftResult {
 /// Throws std::invalid_argument when options are invalid or a value is not finite.
 MeanShiftResult MeanShift1D(const std::vector<float>& values_m, const MeanShiftOptions& options);
 
+/// The same, reusing *result's storage (no allocation in steady state for a loop).
+void MeanShift1D(const std::vector<float>& values_m, const MeanShiftOptions& options,
+                 MeanShiftResult* result);
+
 // ---------------------------------------------------------------------------------------------
 // Step 3: connected components.
 
@@ -126,7 +130,8 @@ struct ComponentStats {
 
 /// 8-connected components of `cluster_ids` (CV_32S; pixels < 0 belong to no cluster), two
 /// pixels joining when their ids are equal. Writes component ids (CV_32S, -1 where the cluster
-/// id is < 0, else 0..n-1 in raster order of first pixel) and per-component stats; returns n.
+/// id is < 0, else 0..n-1 in raster order of first pixel; reuses *component_ids' memory when it
+/// has the right size and type) and per-component stats; returns n.
 int LabelClusterComponents(const cv::Mat& cluster_ids, cv::Mat* component_ids,
                            std::vector<ComponentStats>* stats);
 
@@ -165,5 +170,10 @@ struct SpeckOptions {
 /// Pixels whose point is not finite are dropped. Returns `mask` unchanged (as 0/255) when disabled.
 cv::Mat RejectSpecks(const cv::Mat& points_base_m, const cv::Mat& mask, const SpeckOptions& options,
                      int* n_removed);
+
+/// The same, writing into *kept (CV_8U, reused when it has the right size; must not share data
+/// with `mask`).
+void RejectSpecks(const cv::Mat& points_base_m, const cv::Mat& mask, const SpeckOptions& options,
+                  cv::Mat* kept, int* n_removed);
 
 }  // namespace armeye

@@ -1,0 +1,58 @@
+// Shared by the handle commands (cmd_handle.cpp defines these): `armeye handle`,
+// `armeye eval handle` and `armeye eval handle-suite`.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "armeye/core/scan.hpp"
+#include "armeye/perception/handle.hpp"
+#include "armeye/perception/handle_eval.hpp"
+
+namespace armeye::cli {
+
+/// Where the reference depth comes from and how the finder is set up.
+struct HandleJob {
+  std::string depth_path;           ///< a depth PNG in the scan's depth_unit_m; empty = not given
+  bool gt_depth = false;            ///< use the scan's ground-truth reference depth
+  bool thesis = false;              ///< HandleOptions::Thesis() instead of the defaults
+  double bandwidth_m = 0.0;         ///< > 0 overrides h
+  int seeds = 0;                    ///< > 0 overrides the number of mean shift seeds
+  double ransac_threshold_m = 0.0;  ///< > 0 overrides t
+
+  HandleOptions Options() const;
+};
+
+/// Adds --depth (unless `with_depth_file` is false), --gt-depth, --thesis, --bandwidth-m,
+/// --seeds and --ransac-threshold-m.
+void AddHandleJobOptions(CLI::App& app, HandleJob* job, bool with_depth_file);
+
+struct HandleRun {
+  std::string depth_source;  ///< "ground truth", the PNG's path, or the reconstruction method
+  double depth_ms = 0.0;     ///< reading or reconstructing the depth
+  cv::Mat points_base_m;     ///< what the finder saw
+  HandleResult result;
+};
+
+/// Gets the reference depth as the job says, makes the base-frame cloud and finds the handle.
+/// Throws std::runtime_error naming the scan or file (missing ground truth, wrong depth size).
+HandleRun RunHandle(const Scan& scan, const std::string& scan_path, const HandleJob& job);
+
+/// handle.json: the issue 3 box schema plus status, detail, door_normal_base, door_offset_m,
+/// n_points, confidence, clusters and timings_ms.
+nlohmann::json HandleResultToJson(const HandleResult& r);
+
+/// The comparison of a result with a true box, for --json and the suite.
+nlohmann::json HandleErrorsToJson(const HandleErrors& e);
+
+/// Writes handle.json (with "scan" and "depth_source"), handle.ply (the handle points with the
+/// reference colours) and overlay.png into dir (created). Returns handle.json's object.
+nlohmann::json WriteHandleOutputs(const std::filesystem::path& dir, const Scan& scan,
+                                  const HandleRun& run);
+
+}  // namespace armeye::cli
