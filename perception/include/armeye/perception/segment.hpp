@@ -1,0 +1,166 @@
+// Object segmentation from appearance and geometry (thesis chapter 3): every object on the
+// table, found without user input, cut out of the reference view.
+//
+// Pipeline (figure 3.1): features (features.hpp) -> seeds from closed contours of depth edges and
+// negative-curvature creases (3.3) -> for each seed, object and background models (3.4:
+// colour histograms, a 5-component GMM on texture, a 2-component GMM on curvature) and the
+// Mahalanobis-like pairwise term (3.5) -> one binary graph cut per object with GridMaxFlow
+// (seeds as hard constraints) -> an instance label map, per-object clouds and boxes.
+//
+// Inputs: SegmentInput (reference appearance image, reference depth in metres with NaN unknown,
+// the camera the depth is on, T_base_camera) and SegmentParams. Outputs: SegmentResult. Pure
+// computation, no I/O; Segment() is thread-safe (no shared state). Bad input (sizes, types,
+// invalid parameters) throws std::invalid_argument with one line naming it.
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "armeye/core/camera.hpp"
+#include "armeye/core/cloud.hpp"
+#include "armeye/perception/features.hpp"
+#include "armeye/perception/maxflow_grid.hpp"
+
+namespace armeye {
+
+/// Every parameter of the chapter-3 pipeline. T and nu (omega of eq. 3.34) are learned (3.6,
+/// `armeye learn`); the rest are engineering constants with the values used in docs/seg.md.
+struct SegmentParams {
+  // --- energy, eq. 3.34 ---
+  double T = 0.05;  ///< temperature: the pairwise term is weighted by 1/T
+  double nu = 4.0;  ///< scale of the Mahalanobis-like distance in the pairwise exponent
+  FeatureOptions features;
+  // --- region models, 3.4 ---
+  int histogram_bins = 8;        ///< bins per colour channel (gray: 4x as many)
+  double histogram_prior = 0.5;  ///< pseudo-count added to every bin
+  int texture_dims = 3;          ///< leading principal components of the texture bank
+  int texture_components = 5;    ///< GMM components on texture
+  int curvature_components = 2;  ///< GMM components on curvature
+  int gmm_max_samples = 3000;
+  int gmm_iterations = 12;
+  /// Background models use the background seed within this many pixels of the object's region
+  /// (0 = the whole background seed).
+  int background_window_px = 80;
+  // --- seeds, 3.3 ---
+  double boundary_dilate_px = 2.0;  ///< closes gaps in the thresholded boundary map
+  double band_px = 10.0;  ///< width of the unknown band around a seed (the dilated contour)
+  int min_seed_px = 120;  ///< smaller enclosed regions are noise
+  double max_seed_fraction = 0.2;    ///< larger regions (table, walls) are background
+  double min_depth_gradient = 0.01;  ///< floor on the depth-gradient threshold (relative / px)
+  double min_neg_curvature = 0.01;   ///< floor on the negative-curvature threshold
+  double seed_erode_px = 1.0;        ///< seeds shrink by this much (keeps them off the edge)
+  // --- pairwise, 3.5 ---
+  int texture_offset_px = 3;  ///< texture samples taken this far on each side of an edge
+  // --- output ---
+  bool keep_seed_component = true;  ///< keep only the part of a cut connected to its seed
+
+  /// False with a sentence in *error (may be null) when a value is out of range.
+  bool IsValid(std::string* error) const;
+};
+
+/// Sets one parameter by name (the keys of SegmentParamsToKeyValues). False with a sentence when
+/// the key is unknown or the value out of type range. Used to read params.yaml in the CLI.
+bool SetSegmentParam(SegmentParams* params, const std::string& key, double value,
+                     std::string* error);
+/// Every scalar parameter as (key, value), in a stable order (params.yaml).
+std::vector<std::pair<std::string, double>> SegmentParamsToKeyValues(const SegmentParams& params);
+
+struct SegmentInput {
+  cv::Mat image;    ///< 8-bit gray or BGR, camera size (Scan::ReferenceAppearance())
+  cv::Mat depth_m;  ///< CV_32F metres, camera size, NaN or <= 0 = unknown
+  PinholeCamera camera;
+  Eigen::Isometry3d T_base_camera = Eigen::Isometry3d::Identity();  ///< camera -> base
+};
+
+/// Label of the background seed in SeedResult::seeds.
+inline constexpr std::uint16_t kBackgroundSeed = 65535;
+
+struct SeedResult {
+  cv::Mat seeds;     ///< CV_16U: 0 unknown, 1..N object seeds, kBackgroundSeed background
+  cv::Mat boundary;  ///< CV_8U 255 = depth edge or crease (before dilation)
+  double depth_gradient_threshold = 0.0;  ///< Kittler-Illingworth (with the floor)
+  double curvature_threshold = 0.0;
+  int objects = 0;
+};
+
+/// Object seeds and background (3.3) from the depth-gradient map, the signed curvature and the
+/// depth validity (CV_8U). Thresholds by Kittler-Illingworth, boundaries combined and dilated,
+/// enclosed regions filtered by size, background = outside every seed's dilated contour.
+SeedResult DetectSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature,
+                       const cv::Mat& depth_valid, const SegmentParams& params);
+
+/// Everything computed once per scene.
+struct SceneFeatures {
+  cv::Mat appearance;       ///< ComputeAppearance
+  cv::Mat texture;          ///< CV_32FC(texture_dims), full size, PCA of the bank
+  cv::Mat curvature;        ///< signed kappa
+  cv::Mat curvature_valid;  ///< CV_8U
+  cv::Mat depth_m;
+  cv::Mat depth_gradient;
+  cv::Mat points_base;  ///< CV_32FC3 organized, base frame, NaN unknown
+};
+
+/// One object's binary problem on its region of interest: the ingredients of eq. 3.34 that do not
+/// depend on omega, so graph cuts and energies for any (T, nu) are cheap (learning, 3.6).
+struct ObjectProblem {
+  int seed_id = 0;          ///< the object's label in SeedResult::seeds
+  cv::Rect roi;             ///< in the image
+  cv::Mat cost_object;      ///< CV_32F roi: sum over features of -ln P(d | object) (eq. 3.23)
+  cv::Mat cost_background;  ///< CV_32F roi: the same for the background
+  cv::Mat hard;             ///< CV_8U roi: 0 free, 1 object seed, 2 background (hard constraints)
+  /// CV_32FC4 roi: rho^T S^-1 rho of the edges to the neighbours in directions 4..7 of
+  /// maxflow_grid.hpp (right, down-left, down, down-right); eq. 3.30's exponent numerator.
+  cv::Mat distance;
+  cv::Matx44d S_rho;  ///< eq. 3.33, from pairs inside the seed regions
+
+  /// The s-t graph of eq. 3.34 (source = object): t-links = unaries (hard pixels: K = 1 + the
+  /// largest sum of a pixel's n-links), n-links = exp(-D / nu) / |q_i - q_j| / T.
+  GridGraph8<float> BuildGraph(double T, double nu) const;
+  /// Energy (eq. 3.34) of an object mask on the roi (CV_8U non-zero = object), hard constraints
+  /// not counted.
+  double Energy(const cv::Mat& object_mask, double T, double nu) const;
+};
+
+/// The per-scene state: features, seeds and one problem per seed.
+struct ScenePreparation {
+  SceneFeatures features;
+  SeedResult seeds;
+  std::vector<ObjectProblem> objects;
+  std::vector<std::pair<std::string, double>> timings_s;  ///< stage -> seconds
+};
+
+/// Features, seeds, models and pairwise distances (everything before the cuts).
+ScenePreparation PrepareScene(const SegmentInput& input, const SegmentParams& params);
+
+/// Minimum cut of one object's problem for omega = (T, nu): CV_8U roi mask (255 = object).
+cv::Mat CutObject(const ObjectProblem& problem, double T, double nu, GridMaxFlow<float>* solver);
+
+struct SegmentedObject {
+  int id = 0;  ///< label in SegmentResult::labels
+  int pixels = 0;
+  int seed_pixels = 0;
+  cv::Rect bbox_px;
+  Eigen::Vector3d centroid_base_m = Eigen::Vector3d::Zero();  ///< mean of the valid points
+  OrientedBox box_base;  ///< PCA box of the object's points in the base frame
+  int points = 0;        ///< pixels with valid depth
+  double energy = 0.0;   ///< eq. 3.34 of the cut
+};
+
+struct SegmentResult {
+  cv::Mat labels;  ///< CV_16U, 0 = background, 1..N objects
+  SeedResult seeds;
+  cv::Mat points_base;  ///< CV_32FC3 organized, base frame (for per-object clouds)
+  std::vector<SegmentedObject> objects;
+  std::vector<std::pair<std::string, double>> timings_s;
+  double total_seconds = 0.0;
+};
+
+/// The whole chapter-3 pipeline: PrepareScene, one cut per object, overlaps resolved by the
+/// unary log-likelihood ratio, objects relabelled 1..N in seed order.
+SegmentResult Segment(const SegmentInput& input, const SegmentParams& params);
+
+}  // namespace armeye

@@ -1,0 +1,60 @@
+// Region models of the chapter-3 unary term (3.4): colour / intensity histograms and Gaussian
+// mixtures fitted by EM. Internal to armeye_perception.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "armeye/perception/segment.hpp"
+
+namespace armeye::segment_detail {
+
+/// A normalised histogram of 8-bit appearance vectors (1 or 3 channels), eq. 3.25.
+class AppearanceHistogram {
+ public:
+  AppearanceHistogram(int channels, int bins_per_channel, double prior);
+  void Add(const std::uint8_t* px);
+  /// Call after the last Add: turns counts into -ln probabilities.
+  void Finish();
+  float NegLog(const std::uint8_t* px) const { return neg_log_[Bin(px)]; }
+
+ private:
+  std::size_t Bin(const std::uint8_t* px) const;
+  int channels_, bins_;
+  double prior_;
+  double total_ = 0;
+  std::vector<double> counts_;
+  std::vector<float> neg_log_;
+};
+
+/// A Gaussian mixture with full covariances in d <= 4 dimensions.
+class Gmm {
+ public:
+  /// Fits K components to the n x d samples (row-major) by k-means++ seeding and EM. Degenerate
+  /// covariances are regularised; K is reduced when there are few samples.
+  void Fit(const std::vector<float>& samples, int d, int components, int iterations,
+           std::uint32_t seed);
+  /// -ln p(x); +large when the model is empty.
+  float NegLogLikelihood(const float* x) const;
+  int components() const { return static_cast<int>(weights_.size()); }
+
+ private:
+  int d_ = 0;
+  std::vector<double> weights_;
+  std::vector<Eigen::Vector4d> means_;
+  std::vector<Eigen::Matrix4d> inv_cov_;
+  std::vector<double> log_norm_;  // ln(w / sqrt((2 pi)^d det))
+};
+
+}  // namespace armeye::segment_detail
+
+namespace armeye::segment_detail {
+
+/// Models, hard constraints and pairwise distances of one seed (3.4, 3.5).
+ObjectProblem BuildObjectProblem(const SceneFeatures& features, const SeedResult& seeds,
+                                 int seed_id, const SegmentParams& params);
+
+}  // namespace armeye::segment_detail

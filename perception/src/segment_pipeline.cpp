@@ -1,0 +1,320 @@
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/imgproc.hpp>
+
+#include "segment_internal.hpp"
+
+namespace armeye {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Name, pointer-to-member accessors for every scalar parameter (params.yaml).
+struct ParamRef {
+  const char* key;
+  double* d;
+  int* i;
+  bool* b;
+};
+
+std::vector<ParamRef> Refs(SegmentParams& p) {
+  return {
+      {"T", &p.T, nullptr, nullptr},
+      {"nu", &p.nu, nullptr, nullptr},
+      {"median_ksize", nullptr, &p.features.median_ksize, nullptr},
+      {"color_space", nullptr, reinterpret_cast<int*>(&p.features.color), nullptr},
+      {"texture_smooth_sigma_px", &p.features.texture_smooth_sigma_px, nullptr, nullptr},
+      {"patch_norm_sigma_px", &p.features.patch_norm_sigma_px, nullptr, nullptr},
+      {"curvature_half_window_px", nullptr, &p.features.curvature_half_window_px, nullptr},
+      {"curvature_min_points", nullptr, &p.features.curvature_min_points, nullptr},
+      {"histogram_bins", nullptr, &p.histogram_bins, nullptr},
+      {"histogram_prior", &p.histogram_prior, nullptr, nullptr},
+      {"texture_dims", nullptr, &p.texture_dims, nullptr},
+      {"texture_components", nullptr, &p.texture_components, nullptr},
+      {"curvature_components", nullptr, &p.curvature_components, nullptr},
+      {"gmm_max_samples", nullptr, &p.gmm_max_samples, nullptr},
+      {"gmm_iterations", nullptr, &p.gmm_iterations, nullptr},
+      {"background_window_px", nullptr, &p.background_window_px, nullptr},
+      {"boundary_dilate_px", &p.boundary_dilate_px, nullptr, nullptr},
+      {"band_px", &p.band_px, nullptr, nullptr},
+      {"min_seed_px", nullptr, &p.min_seed_px, nullptr},
+      {"max_seed_fraction", &p.max_seed_fraction, nullptr, nullptr},
+      {"min_depth_gradient", &p.min_depth_gradient, nullptr, nullptr},
+      {"min_neg_curvature", &p.min_neg_curvature, nullptr, nullptr},
+      {"seed_erode_px", &p.seed_erode_px, nullptr, nullptr},
+      {"texture_offset_px", nullptr, &p.texture_offset_px, nullptr},
+      {"keep_seed_component", nullptr, nullptr, &p.keep_seed_component},
+  };
+}
+
+}  // namespace
+
+bool SegmentParams::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = "segment params: " + m;
+    return false;
+  };
+  if (!(T > 0) || !std::isfinite(T)) return fail("T must be positive");
+  if (!(nu > 0) || !std::isfinite(nu)) return fail("nu must be positive");
+  if (!features.IsValid(error)) return false;
+  if (histogram_bins < 2 || histogram_bins > 64) return fail("histogram_bins must be in [2, 64]");
+  if (!(histogram_prior > 0)) return fail("histogram_prior must be positive");
+  if (texture_dims < 1 || texture_dims > 4 || texture_dims > features.BankSize()) {
+    return fail("texture_dims must be in [1, 4]");
+  }
+  if (texture_components < 1 || texture_components > 16 || curvature_components < 1 ||
+      curvature_components > 16) {
+    return fail("GMM components must be in [1, 16]");
+  }
+  if (gmm_max_samples < 50 || gmm_iterations < 0) return fail("gmm_max_samples must be >= 50");
+  if (background_window_px < 0) return fail("background_window_px must be >= 0");
+  if (!(boundary_dilate_px >= 0) || !(band_px >= 1) || !(seed_erode_px >= 0)) {
+    return fail("boundary_dilate_px, seed_erode_px must be >= 0 and band_px >= 1");
+  }
+  if (min_seed_px < 1) return fail("min_seed_px must be >= 1");
+  if (!(max_seed_fraction > 0 && max_seed_fraction <= 1)) {
+    return fail("max_seed_fraction must be in (0, 1]");
+  }
+  if (!(min_depth_gradient >= 0) || !(min_neg_curvature >= 0)) {
+    return fail("threshold floors must be >= 0");
+  }
+  if (texture_offset_px < 0) return fail("texture_offset_px must be >= 0");
+  return true;
+}
+
+bool SetSegmentParam(SegmentParams* params, const std::string& key, double value,
+                     std::string* error) {
+  for (const ParamRef& r : Refs(*params)) {
+    if (key != r.key) continue;
+    if (!std::isfinite(value)) {
+      if (error) *error = "segment params: " + key + ": not a finite number";
+      return false;
+    }
+    if (r.d) {
+      *r.d = value;
+    } else if (r.i) {
+      if (value != std::floor(value) || std::abs(value) > 1e9) {
+        if (error) *error = "segment params: " + key + ": expected an integer";
+        return false;
+      }
+      if (std::string(r.key) == "color_space" && (value < 0 || value > 2)) {
+        if (error) *error = "segment params: color_space: 0 = Lab, 1 = HSV, 2 = gray";
+        return false;
+      }
+      *r.i = static_cast<int>(value);
+    } else {
+      *r.b = value != 0.0;
+    }
+    return true;
+  }
+  if (error) *error = "segment params: unknown key '" + key + "'";
+  return false;
+}
+
+std::vector<std::pair<std::string, double>> SegmentParamsToKeyValues(const SegmentParams& params) {
+  SegmentParams copy = params;
+  std::vector<std::pair<std::string, double>> out;
+  for (const ParamRef& r : Refs(copy)) {
+    out.emplace_back(r.key, r.d ? *r.d : r.i ? static_cast<double>(*r.i) : (*r.b ? 1.0 : 0.0));
+  }
+  return out;
+}
+
+ScenePreparation PrepareScene(const SegmentInput& in, const SegmentParams& params) {
+  std::string error;
+  if (!params.IsValid(&error)) throw std::invalid_argument(error);
+  if (!in.camera.IsValid(&error)) throw std::invalid_argument("segment: camera: " + error);
+  const cv::Size size = in.camera.size();
+  if (in.image.size() != size || in.image.depth() != CV_8U ||
+      (in.image.channels() != 1 && in.image.channels() != 3)) {
+    throw std::invalid_argument("segment: image must be 8-bit gray or BGR of the camera size");
+  }
+  if (in.depth_m.size() != size || in.depth_m.type() != CV_32F) {
+    throw std::invalid_argument("segment: depth must be CV_32F metres of the camera size");
+  }
+  ScenePreparation s;
+  SceneFeatures& f = s.features;
+  auto t0 = Clock::now();
+  f.depth_m = in.depth_m;
+  f.appearance = ComputeAppearance(in.image, params.features);
+  s.timings_s.emplace_back("appearance", Since(t0));
+  t0 = Clock::now();
+  f.curvature = ComputeCurvature(in.depth_m, in.camera, params.features, &f.curvature_valid);
+  s.timings_s.emplace_back("curvature", Since(t0));
+  t0 = Clock::now();
+  f.depth_gradient = DepthGradientMagnitude(in.depth_m, 1.0f);
+  cv::Mat valid(size, CV_8U);
+  for (int y = 0; y < size.height; ++y) {
+    for (int x = 0; x < size.width; ++x) {
+      valid.at<std::uint8_t>(y, x) = IsValidDepth(in.depth_m.at<float>(y, x)) ? 255 : 0;
+    }
+  }
+  s.seeds = DetectSeeds(f.depth_gradient, f.curvature, valid, params);
+  s.timings_s.emplace_back("seeds", Since(t0));
+  t0 = Clock::now();
+  // Texture on a half-resolution grid (the responses are smoothed far beyond a pixel anyway),
+  // projected on the leading components of seed-region samples, then brought to full size.
+  const cv::Size half((size.width + 1) / 2, (size.height + 1) / 2);
+  const std::vector<cv::Mat> bank = ComputeTextureBank(in.image, params.features, half);
+  cv::Mat sample_mask;
+  cv::resize(s.seeds.seeds != 0, sample_mask, half, 0, 0, cv::INTER_NEAREST);
+  if (cv::countNonZero(sample_mask) < params.texture_dims + 1) sample_mask.setTo(255);
+  const cv::Mat tex_half = ProjectTexture(bank, sample_mask, params.texture_dims);
+  cv::resize(tex_half, f.texture, size, 0, 0, cv::INTER_LINEAR);
+  s.timings_s.emplace_back("texture", Since(t0));
+  t0 = Clock::now();
+  f.points_base = DepthToPointsBase(in.depth_m, in.camera, in.T_base_camera);
+  for (int id = 1; id <= s.seeds.objects; ++id) {
+    s.objects.push_back(segment_detail::BuildObjectProblem(f, s.seeds, id, params));
+  }
+  s.timings_s.emplace_back("models_and_edges", Since(t0));
+  return s;
+}
+
+namespace {
+
+OrientedBox PcaBox(const std::vector<Eigen::Vector3d>& pts) {
+  OrientedBox box;
+  if (pts.size() < 3) {
+    if (!pts.empty()) box.center_m = pts[0];
+    return box;
+  }
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) mean += p;
+  mean /= static_cast<double>(pts.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) C += (p - mean) * (p - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+  Eigen::Matrix3d axes;
+  axes.row(0) = es.eigenvectors().col(2).transpose();
+  axes.row(1) = es.eigenvectors().col(1).transpose();
+  axes.row(2) = axes.row(0).cross(axes.row(1)).normalized();
+  // Extents from the 1st to the 99th percentile along each axis (depth speckle at the rim
+  // would otherwise set the box).
+  Eigen::Vector3d lo, hi;
+  std::vector<double> proj(pts.size());
+  for (int a = 0; a < 3; ++a) {
+    for (std::size_t i = 0; i < pts.size(); ++i) proj[i] = axes.row(a).dot(pts[i] - mean);
+    const std::size_t k1 = pts.size() / 100, k99 = pts.size() - 1 - pts.size() / 100;
+    std::nth_element(proj.begin(), proj.begin() + static_cast<std::ptrdiff_t>(k1), proj.end());
+    lo[a] = proj[k1];
+    std::nth_element(proj.begin(), proj.begin() + static_cast<std::ptrdiff_t>(k99), proj.end());
+    hi[a] = proj[k99];
+  }
+  box.axes = axes;
+  box.size_m = hi - lo;
+  box.center_m = mean + axes.transpose() * ((lo + hi) * 0.5);
+  return box;
+}
+
+}  // namespace
+
+SegmentResult Segment(const SegmentInput& input, const SegmentParams& params) {
+  const auto t_all = Clock::now();
+  ScenePreparation prep = PrepareScene(input, params);
+  SegmentResult r;
+  r.timings_s = prep.timings_s;
+  auto t0 = Clock::now();
+  const cv::Size size = input.camera.size();
+  cv::Mat owner(size, CV_16U, cv::Scalar(0));
+  cv::Mat score(size, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+  GridMaxFlow<float> solver;
+  std::vector<double> energies;
+  for (const ObjectProblem& p : prep.objects) {
+    cv::Mat mask = CutObject(p, params.T, params.nu, &solver);
+    energies.push_back(p.Energy(mask, params.T, params.nu));
+    if (params.keep_seed_component) {
+      cv::Mat cc;
+      const int n = cv::connectedComponents(mask, cc, 8, CV_32S);
+      std::vector<std::uint8_t> keep(static_cast<std::size_t>(n), 0);
+      for (int y = 0; y < mask.rows; ++y) {
+        for (int x = 0; x < mask.cols; ++x) {
+          if (p.hard.at<std::uint8_t>(y, x) == 1)
+            keep[static_cast<std::size_t>(cc.at<int>(y, x))] = 1;
+        }
+      }
+      for (int y = 0; y < mask.rows; ++y) {
+        for (int x = 0; x < mask.cols; ++x) {
+          if (!keep[static_cast<std::size_t>(cc.at<int>(y, x))]) mask.at<std::uint8_t>(y, x) = 0;
+        }
+      }
+    }
+    // Overlaps between objects: the pixel goes to the object whose models explain it best.
+    for (int y = 0; y < mask.rows; ++y) {
+      for (int x = 0; x < mask.cols; ++x) {
+        if (!mask.at<std::uint8_t>(y, x)) continue;
+        const float llr = p.hard.at<std::uint8_t>(y, x) == 1
+                              ? -std::numeric_limits<float>::infinity()
+                              : p.cost_object.at<float>(y, x) - p.cost_background.at<float>(y, x);
+        float& best = score.at<float>(y + p.roi.y, x + p.roi.x);
+        if (llr < best || owner.at<std::uint16_t>(y + p.roi.y, x + p.roi.x) == 0) {
+          best = llr;
+          owner.at<std::uint16_t>(y + p.roi.y, x + p.roi.x) = static_cast<std::uint16_t>(p.seed_id);
+        }
+      }
+    }
+  }
+  r.timings_s.emplace_back("cuts", Since(t0));
+  t0 = Clock::now();
+  // Objects 1..N in seed order (seeds that lost every pixel are dropped).
+  const int n_seeds = prep.seeds.objects;
+  std::vector<int> count(static_cast<std::size_t>(n_seeds + 1), 0);
+  for (int y = 0; y < size.height; ++y) {
+    for (int x = 0; x < size.width; ++x) ++count[owner.at<std::uint16_t>(y, x)];
+  }
+  std::vector<std::uint16_t> remap(static_cast<std::size_t>(n_seeds + 1), 0);
+  std::vector<int> seed_of;
+  for (int s = 1; s <= n_seeds; ++s) {
+    if (count[static_cast<std::size_t>(s)] > 0) {
+      seed_of.push_back(s);
+      remap[static_cast<std::size_t>(s)] = static_cast<std::uint16_t>(seed_of.size());
+    }
+  }
+  r.labels = cv::Mat(size, CV_16U, cv::Scalar(0));
+  std::vector<std::vector<Eigen::Vector3d>> pts(seed_of.size() + 1);
+  std::vector<cv::Rect> boxes(seed_of.size() + 1);
+  std::vector<int> pixels(seed_of.size() + 1, 0);
+  for (int y = 0; y < size.height; ++y) {
+    for (int x = 0; x < size.width; ++x) {
+      const std::uint16_t id = remap[owner.at<std::uint16_t>(y, x)];
+      if (!id) continue;
+      r.labels.at<std::uint16_t>(y, x) = id;
+      boxes[id] = pixels[id] ? (boxes[id] | cv::Rect(x, y, 1, 1)) : cv::Rect(x, y, 1, 1);
+      ++pixels[id];
+      const cv::Vec3f p = prep.features.points_base.at<cv::Vec3f>(y, x);
+      if (std::isfinite(p[0])) pts[id].emplace_back(p[0], p[1], p[2]);
+    }
+  }
+  for (std::size_t i = 0; i < seed_of.size(); ++i) {
+    const int id = static_cast<int>(i + 1);
+    SegmentedObject o;
+    o.id = id;
+    o.pixels = pixels[static_cast<std::size_t>(id)];
+    o.seed_pixels = cv::countNonZero(prep.seeds.seeds == seed_of[i]);
+    o.bbox_px = boxes[static_cast<std::size_t>(id)];
+    o.points = static_cast<int>(pts[static_cast<std::size_t>(id)].size());
+    if (o.points > 0) {
+      Eigen::Vector3d m = Eigen::Vector3d::Zero();
+      for (const auto& p : pts[static_cast<std::size_t>(id)]) m += p;
+      o.centroid_base_m = m / o.points;
+    }
+    o.box_base = PcaBox(pts[static_cast<std::size_t>(id)]);
+    o.energy = energies[static_cast<std::size_t>(seed_of[i] - 1)];
+    r.objects.push_back(o);
+  }
+  r.seeds = std::move(prep.seeds);
+  r.points_base = prep.features.points_base;
+  r.timings_s.emplace_back("objects", Since(t0));
+  r.total_seconds = Since(t_all);
+  return r;
+}
+
+}  // namespace armeye

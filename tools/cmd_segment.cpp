@@ -1,0 +1,281 @@
+// armeye segment <scan> --out <dir>: every object in the reference view (thesis chapter 3),
+// also on a bare RGB-D pair (--rgb --depth-mm --camera).
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+
+#include <yaml-cpp/yaml.h>
+#include <opencv2/imgproc.hpp>
+
+#include "armeye/io/image_io.hpp"
+#include "armeye/io/json.hpp"
+#include "armeye/io/ply.hpp"
+#include "armeye/io/scan_io.hpp"
+#include "armeye/perception/depth.hpp"
+#include "armeye/perception/segment.hpp"
+#include "command.hpp"
+
+namespace armeye::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct SegmentCliOptions {
+  std::string scan;
+  std::string out;
+  std::string depth;
+  bool gt_depth = false;
+  std::string params;
+  std::string rgb;
+  std::string depth_mm;
+  std::string camera;
+  bool json = false;
+};
+
+SegmentParams ReadParams(const std::string& path) {
+  SegmentParams p;
+  if (path.empty()) return p;
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": cannot read parameters: " + e.what());
+  }
+  if (!root.IsMap()) throw std::runtime_error(path + ": expected a map of parameter: value");
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    double v = 0;
+    try {
+      v = kv.second.as<double>();
+    } catch (const std::exception&) {
+      throw std::runtime_error(path + ": " + key + ": not a number");
+    }
+    std::string error;
+    if (!SetSegmentParam(&p, key, v, &error)) throw std::runtime_error(path + ": " + error);
+  }
+  std::string error;
+  if (!p.IsValid(&error)) throw std::runtime_error(path + ": " + error);
+  return p;
+}
+
+PinholeCamera ReadCameraYaml(const std::string& path) {
+  YAML::Node n;
+  try {
+    n = YAML::LoadFile(path);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": cannot read camera: " + e.what());
+  }
+  PinholeCamera c;
+  try {
+    c.width = n["width"].as<int>();
+    c.height = n["height"].as<int>();
+    c.fx = n["fx"].as<double>();
+    c.fy = n["fy"].as<double>();
+    c.cx = n["cx"].as<double>();
+    c.cy = n["cy"].as<double>();
+  } catch (const std::exception&) {
+    throw std::runtime_error(path + ": camera needs width, height, fx, fy, cx, cy");
+  }
+  std::string error;
+  if (!c.IsValid(&error)) throw std::runtime_error(path + ": " + error);
+  return c;
+}
+
+cv::Scalar Colour(int id) {
+  static const int kPalette[][3] = {
+      {230, 25, 75},  {60, 180, 75},   {255, 225, 25}, {0, 130, 200},
+      {245, 130, 48}, {145, 30, 180},  {70, 240, 240}, {240, 50, 230},
+      {210, 245, 60}, {250, 190, 212}, {0, 128, 128},  {220, 190, 255},
+      {170, 110, 40}, {255, 250, 200}, {128, 0, 0},    {170, 255, 195}};
+  const int* c = kPalette[(id - 1) % 16];
+  return cv::Scalar(c[2], c[1], c[0]);
+}
+
+cv::Mat ToBgr(const cv::Mat& image) {
+  cv::Mat bgr;
+  if (image.channels() == 1) {
+    cv::cvtColor(image, bgr, cv::COLOR_GRAY2BGR);
+  } else {
+    bgr = image.clone();
+  }
+  return bgr;
+}
+
+cv::Mat Overlay(const cv::Mat& image, const cv::Mat& labels, const SegmentResult& r) {
+  cv::Mat out = ToBgr(image);
+  cv::Mat tint = out.clone();
+  for (const SegmentedObject& o : r.objects) tint.setTo(Colour(o.id), labels == o.id);
+  cv::addWeighted(out, 0.5, tint, 0.5, 0, out);
+  for (const SegmentedObject& o : r.objects) {
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(labels == o.id, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    cv::drawContours(out, contours, -1, Colour(o.id), 2);
+    const cv::Point at(o.bbox_px.x + o.bbox_px.width / 2 - 6,
+                       o.bbox_px.y + o.bbox_px.height / 2 + 6);
+    cv::putText(out, std::to_string(o.id), at, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0),
+                3);
+    cv::putText(out, std::to_string(o.id), at, cv::FONT_HERSHEY_SIMPLEX, 0.6,
+                cv::Scalar(255, 255, 255), 1);
+  }
+  return out;
+}
+
+cv::Mat SeedImage(const cv::Mat& image, const SeedResult& s) {
+  cv::Mat gray;
+  cv::cvtColor(ToBgr(image), gray, cv::COLOR_BGR2GRAY);
+  cv::Mat out;
+  cv::cvtColor(gray / 3, out, cv::COLOR_GRAY2BGR);
+  out.setTo(cv::Scalar(90, 90, 90), s.seeds == kBackgroundSeed);
+  for (int id = 1; id <= s.objects; ++id) out.setTo(Colour(id), s.seeds == id);
+  out.setTo(cv::Scalar(255, 255, 255), s.boundary);
+  return out;
+}
+
+nlohmann::json ObjectJson(const SegmentedObject& o) {
+  return {
+      {"id", o.id},
+      {"pixels", o.pixels},
+      {"seed_pixels", o.seed_pixels},
+      {"points", o.points},
+      {"bbox_px", {o.bbox_px.x, o.bbox_px.y, o.bbox_px.width, o.bbox_px.height}},
+      {"centroid_base_m", {o.centroid_base_m.x(), o.centroid_base_m.y(), o.centroid_base_m.z()}},
+      {"box_base",
+       {{"center_m", {o.box_base.center_m.x(), o.box_base.center_m.y(), o.box_base.center_m.z()}},
+        {"axes",
+         {{o.box_base.axes(0, 0), o.box_base.axes(0, 1), o.box_base.axes(0, 2)},
+          {o.box_base.axes(1, 0), o.box_base.axes(1, 1), o.box_base.axes(1, 2)},
+          {o.box_base.axes(2, 0), o.box_base.axes(2, 1), o.box_base.axes(2, 2)}}},
+        {"size_m", {o.box_base.size_m.x(), o.box_base.size_m.y(), o.box_base.size_m.z()}}}},
+      {"energy", o.energy},
+      {"cloud", "object_" + std::to_string(o.id) + ".ply"}};
+}
+
+void SetupSegment(CLI::App& app, Run& run) {
+  auto opt = std::make_shared<SegmentCliOptions>();
+  app.add_option("scan", opt->scan, "Scan folder (or its scan.yaml); omit with --rgb");
+  app.add_option("--out", opt->out, "Output folder (created if missing)")->required();
+  app.add_option("--depth", opt->depth,
+                 "Reference depth PNG in the scan's depth_unit_m (default: reconstruct, fast)");
+  app.add_flag("--gt-depth", opt->gt_depth, "Use the scan's ground-truth reference depth");
+  app.add_option("--params", opt->params, "Parameters (params.yaml from armeye learn)");
+  app.add_option("--rgb", opt->rgb, "RGB-D mode: colour image (no scan)");
+  app.add_option("--depth-mm", opt->depth_mm, "RGB-D mode: registered uint16 depth in mm");
+  app.add_option("--camera", opt->camera, "RGB-D mode: camera.yaml (width height fx fy cx cy)");
+  app.add_flag("--json", opt->json, "Print one JSON object");
+  app.footer(
+      "Writes labels.png (uint16, 0 = background, 1..N), overlay.png, seeds.png (object seeds in "
+      "colour, background seed grey, boundaries white), object_<id>.ply (base frame; camera frame "
+      "in RGB-D mode) and objects.json.\n"
+      "Example: armeye segment scans/tabletop_03 --out /tmp/seg03\n"
+      "Example: armeye segment --rgb ../shared/data/uois-tabletop-rgbd/rgb_0000.png --depth-mm "
+      "../shared/data/uois-tabletop-rgbd/depth_0000.png --camera "
+      "../shared/data/uois-tabletop-rgbd/camera.yaml --out /tmp/uois0");
+  run = [opt] {
+    const SegmentParams params = ReadParams(opt->params);
+    SegmentInput in;
+    std::string source, depth_source, name;
+    if (!opt->rgb.empty()) {
+      if (!opt->scan.empty()) throw std::runtime_error("segment: give a scan or --rgb, not both");
+      if (opt->depth_mm.empty() || opt->camera.empty()) {
+        throw std::runtime_error("segment: --rgb needs --depth-mm and --camera");
+      }
+      in.camera = ReadCameraYaml(opt->camera);
+      in.image = ReadImage8(opt->rgb);
+      in.depth_m = ReadDepthPng(opt->depth_mm, 0.001);
+      if (in.image.size() != in.camera.size()) {
+        throw std::runtime_error(opt->rgb + ": image size differs from " + opt->camera);
+      }
+      if (in.depth_m.size() != in.camera.size()) {
+        throw std::runtime_error(opt->depth_mm + ": depth size differs from " + opt->camera);
+      }
+      name = fs::path(opt->rgb).stem().string();
+      depth_source = "rgbd";
+    } else {
+      if (opt->scan.empty()) throw std::runtime_error("segment: no scan given (or use --rgb)");
+      const Scan scan = ReadScan(opt->scan);
+      name = scan.name;
+      in.T_base_camera = scan.ref().T_base_camera;
+      in.camera = scan.camera;
+      in.image = scan.ReferenceAppearance();
+      if (!opt->depth.empty()) {
+        in.depth_m = ReadDepthPng(opt->depth, scan.depth_unit_m);
+        depth_source = opt->depth;
+      } else if (opt->gt_depth) {
+        if (scan.ref().gt_depth_m.empty()) {
+          throw std::runtime_error(opt->scan + ": --gt-depth: the reference frame has no gt_depth");
+        }
+        in.depth_m = scan.ref().gt_depth_m;
+        depth_source = "ground truth";
+      } else {
+        const DepthResult d = ReconstructDepth(scan);
+        in.depth_m = d.depth_m;
+        depth_source = "reconstructed (fast)";
+      }
+      if (in.camera.HasDistortion()) {  // depth of the reference is on the undistorted camera
+        in.image = in.camera.UndistortImage(in.image);
+        in.camera = in.camera.Undistorted();
+      }
+      if (in.depth_m.size() != in.camera.size()) {
+        throw std::runtime_error((opt->depth.empty() ? opt->scan : opt->depth) +
+                                 ": depth size differs from the scan's camera");
+      }
+    }
+    const SegmentResult r = Segment(in, params);
+    const fs::path out(opt->out);
+    fs::create_directories(out);
+    WriteImage(out / "labels.png", r.labels);
+    WriteImage(out / "overlay.png", Overlay(in.image, r.labels, r));
+    WriteImage(out / "seeds.png", SeedImage(in.image, r.seeds));
+    nlohmann::json objects = nlohmann::json::array();
+    for (const SegmentedObject& o : r.objects) {
+      const PointCloud cloud =
+          OrganizedToCloud(r.points_base, ToBgr(in.image), {}, r.labels == o.id);
+      WritePly(out / ("object_" + std::to_string(o.id) + ".ply"), cloud);
+      objects.push_back(ObjectJson(o));
+    }
+    nlohmann::json timings = nlohmann::json::object();
+    for (const auto& [stage, s] : r.timings_s) timings[stage] = s;
+    const nlohmann::json j = {{"scan", name},
+                              {"width", r.labels.cols},
+                              {"height", r.labels.rows},
+                              {"depth", depth_source},
+                              {"frame", opt->rgb.empty() ? "base" : "camera"},
+                              {"seeds", r.seeds.objects},
+                              {"thresholds",
+                               {{"depth_gradient", r.seeds.depth_gradient_threshold},
+                                {"negative_curvature", r.seeds.curvature_threshold}}},
+                              {"T", params.T},
+                              {"nu", params.nu},
+                              {"objects", objects},
+                              {"timings_s", timings},
+                              {"total_s", r.total_seconds},
+                              {"out", out.string()}};
+    WriteJsonFile(out / "objects.json", j);
+    if (opt->json) {
+      PrintJson(j);
+      return 0;
+    }
+    std::cout << std::fixed << std::setprecision(3) << "scan     " << name << "\n"
+              << "depth    " << depth_source << "\n"
+              << "seeds    " << r.seeds.objects << " (thresholds: depth gradient "
+              << r.seeds.depth_gradient_threshold << ", negative curvature "
+              << r.seeds.curvature_threshold << ")\n"
+              << "objects  " << r.objects.size() << "\n";
+    for (const SegmentedObject& o : r.objects) {
+      std::cout << "  " << std::setw(2) << o.id << "  " << std::setw(6) << o.pixels
+                << " px  centroid " << o.centroid_base_m.transpose() << " m  box "
+                << o.box_base.size_m.transpose() << " m\n";
+    }
+    std::cout << "time     " << r.total_seconds << " s\n"
+              << "wrote    " << out.string() << "\n";
+    return 0;
+  };
+}
+
+}  // namespace
+
+ARMEYE_COMMAND("segment", "Segment every object in a scan's reference view (thesis chapter 3)",
+               SetupSegment);
+
+}  // namespace armeye::cli
