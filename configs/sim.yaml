@@ -38,7 +38,7 @@ can:
 
 modbus:
   tcp: "127.0.0.1:15020"
-  timeout_ms: 3
+  timeout_ms: 20              # per request; a healthy exchange on 127.0.0.1 takes ~0.1 ms
   retries: 1
   word_order: big
   registers: {control_word: 0, target: 1, status_word: 3, actual_position: 4,

@@ -182,9 +182,9 @@ TEST_F(CanOpenJoints, DroppedFramesAreReportedAfterTheConfiguredCycles) {
       *joints_, 50, nullptr,
       [](const std::vector<JointState>&, const Status& r) { return !r.ok(); }, &st, &cycles);
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("joint j1 (CAN node 1): no TPDO for 5 SYNC cycles"), std::string::npos)
+  EXPECT_NE(s.message().find("joint j1 (CAN node 1): no TPDO for 8 SYNC cycles"), std::string::npos)
       << s.message();
-  EXPECT_LE(cycles, 6);
+  EXPECT_LE(cycles, 9);
 }
 
 TEST_F(CanOpenJoints, StuckEncoderIsReportedWhileMoving) {

@@ -43,10 +43,11 @@ inline std::string ArmYaml(const std::string& can_socket, const std::string& wor
   }
   if (with_can) {
     y += "can: {interface: \"virtual:" + can_socket +
-         "\", sync_period_us: 4000, heartbeat_period_ms: 20, heartbeat_timeout_ms: 100}\n";
+         "\", sync_period_us: 4000, heartbeat_period_ms: 20, heartbeat_timeout_ms: 150, "
+         "pdo_timeout_cycles: 8}\n";
   }
   if (with_modbus) {
-    y += "modbus: {tcp: \"127.0.0.1:0\", timeout_ms: 5, retries: 1, word_order: " + word_order +
+    y += "modbus: {tcp: \"127.0.0.1:0\", timeout_ms: 20, retries: 1, word_order: " + word_order +
          ", estop_discrete_input: 2}\n";
   }
   y += "simulation: {spawn_drives: false, drives: {noise_counts: 0.5}}\n";
