@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -55,6 +56,35 @@ std::string Errno(const std::string& what) {
   return what + ": " + std::strerror(errno);
 }
 
+/// The armeye executable: the option, $ARMEYE_EXE, this process when it is armeye, an armeye
+/// beside this executable or in ../tools (the build tree), then $PATH.
+std::string ResolveArmeye(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* env = std::getenv("ARMEYE_EXE"); env && *env) return env;
+  char self[4096];
+  const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
+  if (n > 0) {
+    self[n] = '\0';
+    const std::string path(self);
+    const std::string dir = path.substr(0, path.rfind('/'));
+    if (path.substr(path.rfind('/') + 1) == "armeye") return path;
+    for (const std::string& c : {dir + "/armeye", dir + "/../tools/armeye"}) {
+      if (access(c.c_str(), X_OK) == 0) return c;
+    }
+  }
+  if (const char* env = std::getenv("PATH")) {
+    const std::string paths = env;
+    std::size_t at = 0;
+    while (at <= paths.size()) {
+      const std::size_t end = std::min(paths.find(':', at), paths.size());
+      const std::string c = paths.substr(at, end - at) + "/armeye";
+      if (end > at && access(c.c_str(), X_OK) == 0) return c;
+      at = end + 1;
+    }
+  }
+  return "/proc/self/exe";
+}
+
 }  // namespace
 
 Status SimDrivesProcess::Start(const std::string& config_path, const Options& options,
@@ -71,7 +101,7 @@ Status SimDrivesProcess::Start(const std::string& config_path, const Options& op
   }
   const std::string can = "virtual:" + p->run_dir_ + "/can.sock";
   const std::string control = p->run_dir_ + "/control.sock";
-  const std::string exe = options.armeye_path.empty() ? "/proc/self/exe" : options.armeye_path;
+  const std::string exe = ResolveArmeye(options.armeye_path);
   if (access(exe.c_str(), X_OK) != 0) {
     return Status::Error(Errno("sim drives: armeye executable " + exe));
   }

@@ -29,7 +29,8 @@ Status CreateJointBus(const BusConfig& config, std::unique_ptr<JointBus>* joints
 class SimDrivesProcess {
  public:
   struct Options {
-    /// The armeye executable; empty = /proc/self/exe (right when the caller is armeye itself).
+    /// The armeye executable. Empty: $ARMEYE_EXE, else this process if it is armeye, else an
+    /// armeye beside this executable or in ../tools (build tree, e.g. for armeyed), else $PATH.
     std::string armeye_path;
     /// Directory for the sockets; empty = a fresh directory under $TMPDIR (or /tmp), removed
     /// when the process is stopped.
