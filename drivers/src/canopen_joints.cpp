@@ -127,82 +127,60 @@ void CanOpenJointBus::Dispatch(const can::Frame& f, std::int64_t stamp_ns) {
   }
 }
 
-Status CanOpenJointBus::SdoWrite(std::size_t j, std::uint16_t index, std::uint8_t sub,
-                                 std::uint32_t value, std::uint8_t size) {
+Status CanOpenJointBus::SdoExchange(std::size_t j, const can::Frame& request,
+                                    const std::string& what, bool upload, std::uint32_t* value) {
   Node& n = nodes_[j];
-  const std::string what =
-      "SDO write " + Hex(index, 4) + ":" + Hex(sub, 2).substr(2) + " = " + std::to_string(value);
+  const std::uint16_t index = static_cast<std::uint16_t>(request.data[1] | (request.data[2] << 8));
+  const std::uint8_t sub = request.data[3];
   n.sdo_waiting = true;
   n.sdo_done = false;
-  if (Status s = bus_->Send(canopen::EncodeSdoDownload(n.id, index, sub, value, size)); !s) {
-    n.sdo_waiting = false;
-    return Status::Error(Label(j) + ": " + what + ": " + s.message());
+  Status result;
+  if (Status s = bus_->Send(request); !s) {
+    result = Status::Error(Label(j) + ": " + what + ": " + s.message());
   }
   const std::int64_t deadline = MonotonicNowNs() + std::int64_t(config_.sdo_timeout_ms) * 1000000;
-  while (!n.sdo_done || n.sdo.index != index || n.sdo.subindex != sub) {
+  while (result && (!n.sdo_done || n.sdo.index != index || n.sdo.subindex != sub)) {
     const std::int64_t left_us = (deadline - MonotonicNowNs()) / 1000;
     if (left_us <= 0) {
-      n.sdo_waiting = false;
-      return Status::Error(Label(j) + ": " + what + ": no SDO response within " +
-                           std::to_string(config_.sdo_timeout_ms) + " ms");
+      result = Status::Error(Label(j) + ": " + what + ": no SDO response within " +
+                             std::to_string(config_.sdo_timeout_ms) + " ms");
+      break;
     }
     can::Frame f;
     std::int64_t stamp = 0;
     bool got = false;
     if (Status s = bus_->Receive(&f, &stamp, &got, static_cast<int>(left_us)); !s) {
-      n.sdo_waiting = false;
-      return Status::Error(Label(j) + ": " + what + ": " + s.message());
+      result = Status::Error(Label(j) + ": " + what + ": " + s.message());
+      break;
     }
     if (got) Dispatch(f, stamp);
   }
   n.sdo_waiting = false;
-  if (n.sdo.kind == canopen::SdoResponse::Kind::kAbort) {
+  if (!result) return result;
+  using Kind = canopen::SdoResponse::Kind;
+  if (n.sdo.kind == Kind::kAbort) {
     return Status::Error(Label(j) + ": " + what +
                          " aborted: " + canopen::DescribeSdoAbort(n.sdo.value));
   }
-  if (n.sdo.kind != canopen::SdoResponse::Kind::kDownload) {
-    return Status::Error(Label(j) + ": " + what + ": unexpected SDO upload response");
+  if (n.sdo.kind != (upload ? Kind::kUpload : Kind::kDownload)) {
+    return Status::Error(Label(j) + ": " + what + ": unexpected SDO response");
   }
+  if (value) *value = n.sdo.value;
   return Status::Ok();
+}
+
+Status CanOpenJointBus::SdoWrite(std::size_t j, std::uint16_t index, std::uint8_t sub,
+                                 std::uint32_t value, std::uint8_t size) {
+  const std::string what =
+      "SDO write " + Hex(index, 4) + ":" + Hex(sub, 2).substr(2) + " = " + std::to_string(value);
+  return SdoExchange(j, canopen::EncodeSdoDownload(nodes_[j].id, index, sub, value, size), what,
+                     false, nullptr);
 }
 
 Status CanOpenJointBus::SdoRead(std::size_t j, std::uint16_t index, std::uint8_t sub,
                                 std::uint32_t* value) {
-  Node& n = nodes_[j];
   const std::string what = "SDO read " + Hex(index, 4) + ":" + Hex(sub, 2).substr(2);
-  n.sdo_waiting = true;
-  n.sdo_done = false;
-  if (Status s = bus_->Send(canopen::EncodeSdoUpload(n.id, index, sub)); !s) {
-    n.sdo_waiting = false;
-    return Status::Error(Label(j) + ": " + what + ": " + s.message());
-  }
-  const std::int64_t deadline = MonotonicNowNs() + std::int64_t(config_.sdo_timeout_ms) * 1000000;
-  while (!n.sdo_done || n.sdo.index != index || n.sdo.subindex != sub) {
-    const std::int64_t left_us = (deadline - MonotonicNowNs()) / 1000;
-    if (left_us <= 0) {
-      n.sdo_waiting = false;
-      return Status::Error(Label(j) + ": " + what + ": no SDO response within " +
-                           std::to_string(config_.sdo_timeout_ms) + " ms");
-    }
-    can::Frame f;
-    std::int64_t stamp = 0;
-    bool got = false;
-    if (Status s = bus_->Receive(&f, &stamp, &got, static_cast<int>(left_us)); !s) {
-      n.sdo_waiting = false;
-      return Status::Error(Label(j) + ": " + what + ": " + s.message());
-    }
-    if (got) Dispatch(f, stamp);
-  }
-  n.sdo_waiting = false;
-  if (n.sdo.kind == canopen::SdoResponse::Kind::kAbort) {
-    return Status::Error(Label(j) + ": " + what +
-                         " aborted: " + canopen::DescribeSdoAbort(n.sdo.value));
-  }
-  if (n.sdo.kind != canopen::SdoResponse::Kind::kUpload) {
-    return Status::Error(Label(j) + ": " + what + ": unexpected SDO download response");
-  }
-  *value = n.sdo.value;
-  return Status::Ok();
+  return SdoExchange(j, canopen::EncodeSdoUpload(nodes_[j].id, index, sub), what, true, value);
 }
 
 Status CanOpenJointBus::Configure(std::size_t j) {

@@ -19,6 +19,7 @@ struct ModbusJointBus::Servo {
   std::int32_t target = 0;
   std::uint16_t control = 0;
   std::string fault;
+  bool unreachable = false;  ///< the last transaction failed after its retries
   std::int32_t stuck_reference = 0;
   std::int64_t stuck_since_ns = 0;
 };
@@ -127,8 +128,9 @@ Status ModbusJointBus::ReadServo(std::size_t j) {
   Status s = Transact(j, "read registers", [&](modbus_t* c) {
     return modbus_read_registers(c, start, count, regs.data());
   });
-  if (!s) return s;
   Servo& v = servos_[j];
+  v.unreachable = !s;
+  if (!s) return s;
   if (!modbus::DecodeFeedback(config_.registers, start, regs, &v.feedback)) {
     return Status::Error(Label(j) + ": feedback registers not covered by the read");
   }
@@ -142,6 +144,7 @@ Status ModbusJointBus::WriteServo(std::size_t j, std::uint16_t control, std::int
     Status s = Transact(j, "write registers", [&](modbus_t* c) {
       return modbus_write_registers(c, w.start, static_cast<int>(w.values.size()), w.values.data());
     });
+    servos_[j].unreachable = !s;
     if (!s) return s;
   }
   servos_[j].control = control;
@@ -181,7 +184,7 @@ void ModbusJointBus::StopAll(const std::string& reason) {
   for (std::size_t j = 0; j < servos_.size(); ++j) {
     Servo& v = servos_[j];
     // Quick stop and hold; a servo that does not answer is already reported.
-    if (v.fault.find("failed after") == std::string::npos) {
+    if (!v.unreachable) {
       WriteServo(j, modbus::kControlEnable | modbus::kControlQuickStop, v.feedback.position_counts);
     }
   }

@@ -52,6 +52,8 @@ class CanOpenJointBus final : public JointBus {
  private:
   struct Node;
   Status Configure(std::size_t j);
+  Status SdoExchange(std::size_t j, const can::Frame& request, const std::string& what, bool upload,
+                     std::uint32_t* value);
   Status Cycle(std::vector<JointState>* states);
   void Dispatch(const can::Frame& f, std::int64_t stamp_ns);
   Status SendCommands();
