@@ -54,6 +54,21 @@ class Reader {
     }
   }
 
+  /// An angle (or angular rate) given as <base>_rad<unit> or <base>_deg<unit>, exactly one.
+  void GetAngle(const YAML::Node& node, const std::string& base, const std::string& unit,
+                const std::string& prefix, double* rad) {
+    const std::string as_rad = base + "_rad" + unit, as_deg = base + "_deg" + unit;
+    const bool has_rad = static_cast<bool>(node[as_rad]), has_deg = static_cast<bool>(node[as_deg]);
+    if (has_rad && has_deg) {
+      Problem(prefix + "." + as_rad, "give " + as_rad + " or " + as_deg + ", not both");
+    } else if (has_deg) {
+      double deg = 0;
+      if (Get(node, as_deg.c_str(), prefix, &deg)) *rad = deg * std::numbers::pi / 180.0;
+    } else {
+      Get(node, as_rad.c_str(), prefix, rad, true);
+    }
+  }
+
  private:
   template <typename T>
   static const char* TypeName() {
@@ -285,7 +300,8 @@ BusConfig ParseBusConfig(const YAML::Node& root, const std::string& source,
       r.CheckKeys(j, k,
                   {"name", "bus", "node_id", "unit_id", "counts_per_rev", "gear_ratio",
                    "zero_offset_counts", "min_rad", "max_rad", "max_velocity_rad_s",
-                   "max_acceleration_rad_s2"});
+                   "max_acceleration_rad_s2", "min_deg", "max_deg", "max_velocity_deg_s",
+                   "max_acceleration_deg_s2"});
       if (!j.IsMap()) continue;
       JointConfig jc;
       r.Get(j, "name", k, &jc.name, true);
@@ -304,10 +320,10 @@ BusConfig ParseBusConfig(const YAML::Node& root, const std::string& source,
       r.Get(j, "counts_per_rev", k, &jc.counts_per_rev, true);
       r.Get(j, "gear_ratio", k, &jc.gear_ratio);
       r.Get(j, "zero_offset_counts", k, &jc.zero_offset_counts);
-      r.Get(j, "min_rad", k, &jc.min_rad, true);
-      r.Get(j, "max_rad", k, &jc.max_rad, true);
-      r.Get(j, "max_velocity_rad_s", k, &jc.max_velocity_rad_s, true);
-      r.Get(j, "max_acceleration_rad_s2", k, &jc.max_acceleration_rad_s2, true);
+      r.GetAngle(j, "min", "", k, &jc.min_rad);
+      r.GetAngle(j, "max", "", k, &jc.max_rad);
+      r.GetAngle(j, "max_velocity", "_s", k, &jc.max_velocity_rad_s);
+      r.GetAngle(j, "max_acceleration", "_s2", k, &jc.max_acceleration_rad_s2);
       c.joints.push_back(jc);
     }
   }

@@ -133,6 +133,24 @@ simulation: {drives: {faults: [{joint: zz, type: emcy}]}}
               Contains(HasSubstr("simulation.drives.faults[0]: needs after_s >= 0 or on_signal")));
 }
 
+TEST(JointsConfig, AcceptsJointLimitsInDegrees) {
+  std::string y = kGood;
+  y.replace(
+      y.find("min_rad: -1, max_rad: 1,\n     max_velocity_rad_s: 1, max_acceleration_rad_s2: 2"),
+      std::string(
+          "min_rad: -1, max_rad: 1,\n     max_velocity_rad_s: 1, max_acceleration_rad_s2: 2")
+          .size(),
+      "min_deg: -90, max_deg: 45, max_velocity_deg_s: 180, max_acceleration_deg_s2: 360");
+  const BusConfig c = LoadBusConfigFromString(y);
+  EXPECT_NEAR(c.joints[0].min_rad, -std::numbers::pi / 2, 1e-12);
+  EXPECT_NEAR(c.joints[0].max_rad, std::numbers::pi / 4, 1e-12);
+  EXPECT_NEAR(c.joints[0].max_velocity_rad_s, std::numbers::pi, 1e-12);
+  EXPECT_NEAR(c.joints[0].max_acceleration_rad_s2, 2 * std::numbers::pi, 1e-12);
+  y.replace(y.find("min_deg: -90"), 12, "min_deg: -90, min_rad: -1");
+  EXPECT_THAT(ProblemsOf(y),
+              Contains(HasSubstr("joints[0].min_rad: give min_rad or min_deg, not both")));
+}
+
 TEST(JointsConfig, ErrorTextPrefixesEveryProblemWithTheFile) {
   try {
     LoadBusConfigFromString("joints: []\n", "arm.yaml");
