@@ -6,7 +6,7 @@
 //   robot:      {name}
 //   joints:     [{name, bus: can|modbus, node_id | unit_id, counts_per_rev, gear_ratio,
 //                 zero_offset_counts, min_rad, max_rad, max_velocity_rad_s,
-//                 max_acceleration_rad_s2}]
+//                 max_acceleration_rad_s2}]  (limits may be *_deg instead of *_rad)
 //   can:        {interface: "virtual:<socket path>" | "can0", sync_period_us,
 //                heartbeat_timeout_ms, heartbeat_period_ms, sdo_timeout_ms, pdo_timeout_cycles}
 //   modbus:     {tcp: "host:port" | rtu: {device, baud, parity, data_bits, stop_bits},
