@@ -252,13 +252,13 @@ struct ClientEndpoint::Impl {
   explicit Impl(dds_entity_t pp)
       : request(MakeWriter(pp, kTopicScanRequest, &armeye_msgs_msg_dds__ScanRequest__desc, 16)),
         result(MakeReader(pp, kTopicScanResult, &armeye_msgs_msg_dds__ScanResult__desc,
-                          ReaderKind::kReliable, 16)),
+                          ReaderKind::kLatched, 16)),
         handles(MakeReader(pp, kTopicHandles, &vision_msgs_msg_dds__Detection3DArray__desc,
-                           ReaderKind::kReliable, 4)),
+                           ReaderKind::kLatched, 4)),
         boxes(MakeReader(pp, kTopicObjectBoxes, &vision_msgs_msg_dds__Detection3DArray__desc,
-                         ReaderKind::kReliable, 4)),
+                         ReaderKind::kLatched, 4)),
         objects(MakeReader(pp, kTopicObjects, &sensor_msgs_msg_dds__PointCloud2__desc,
-                           ReaderKind::kReliable, 4)),
+                           ReaderKind::kLatched, 4)),
         status(MakeReader(pp, kTopicStatus, &armeye_msgs_msg_dds__Status__desc,
                           ReaderKind::kLatched, 4)),
         waiter(pp) {

@@ -84,8 +84,11 @@ struct ClientSample {
   StatusReport status;
 };
 
-/// The client's side: a request writer and reliable readers of results, detections, the object
-/// cloud and the status.
+/// The client's side: a request writer and reliable, transient-local readers of results,
+/// detections, the object cloud and the status. Transient-local matters: a writer may discover
+/// this reader after it published (discovery is not symmetric in time), and the reader still
+/// gets the latest samples. Callers pair results and detections by request id and stamp, so
+/// samples from earlier requests are ignored.
 class ClientEndpoint {
  public:
   explicit ClientEndpoint(DdsNode& node);

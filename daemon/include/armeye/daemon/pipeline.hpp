@@ -1,0 +1,125 @@
+// The steps of one scan request, as narrow interfaces so that each implementation plugs in as it
+// lands: an acquisition step (the arm and camera take a scan into a folder; or a recorded scan is
+// replayed), a processing step (depth reconstruction, then the handle finder or the object
+// segmentation), and the daemon publishes what the processing returns.
+//
+// Inputs/outputs: acquisition writes an armeye-scan/1 folder and returns a Status (a fault,
+// timeout or cancellation keeps the frames taken so far in the folder, marked incomplete).
+// Processing reads the Scan and returns base-frame boxes and a labelled cloud, writing its
+// artefacts (depth.png, handle.json, labels.png, objects.ply) into an output folder.
+//
+// Thread safety: the daemon calls each step from its worker thread only, one request at a time.
+// `cancel` becomes true when the daemon shuts down or faults; steps should return soon after.
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "armeye/core/scan.hpp"
+#include "armeye/daemon/config.hpp"
+#include "armeye/daemon/interface.hpp"
+#include "armeye/drivers/joints.hpp"
+
+namespace armeye::daemon {
+
+/// Takes a scan into a folder.
+class AcquisitionStep {
+ public:
+  virtual ~AcquisitionStep() = default;
+  /// Writes an armeye-scan/1 folder at `dir` (created by the caller, empty). Returns a non-ok
+  /// Status naming the device or input on failure; a partial scan stays readable in `dir`.
+  virtual Status Acquire(const ScanRequest& request, const std::filesystem::path& dir,
+                         const std::atomic<bool>& cancel) = 0;
+  /// The reference image size when known before a scan (for seed-pixel checks), else 0 x 0.
+  virtual std::pair<int, int> ImageSize() const = 0;
+};
+
+/// What processing returns; every box and point is in the base frame.
+struct ProcessingOutput {
+  std::vector<Detection> handles;  ///< DOOR_HANDLE: 0 or 1 box
+  std::vector<Detection> objects;  ///< OBJECTS / OBJECT_AT_PIXEL: one box per object
+  PointCloud objects_cloud;        ///< object points with rgb and label (label = Detection::label)
+  double reconstruction_s = 0.0;
+  double processing_s = 0.0;
+  std::string summary;  ///< one line for the result message
+};
+
+/// Reconstruction plus handle finding or segmentation.
+class ProcessingStep {
+ public:
+  virtual ~ProcessingStep() = default;
+  /// Processes `scan` for `request` (mode DOOR_HANDLE, OBJECTS or OBJECT_AT_PIXEL), writes its
+  /// artefacts into `out_dir`, fills *out. Non-ok with a sentence naming the stage when a stage
+  /// fails (e.g. "depth: no valid pixels", "handle: the door and the handle form one cluster").
+  virtual Status Process(const Scan& scan, const ScanRequest& request,
+                         const std::filesystem::path& out_dir, const std::atomic<bool>& cancel,
+                         ProcessingOutput* out) = 0;
+};
+
+/// Re-processes a recorded armeye-scan/1 folder: the scan is read (and so validated) and written
+/// into the request's folder, as if the arm had just taken it.
+class ReplayAcquisition : public AcquisitionStep {
+ public:
+  /// Throws std::runtime_error (a ScanError) when `scan_dir` is not a readable scan.
+  explicit ReplayAcquisition(std::filesystem::path scan_dir);
+  Status Acquire(const ScanRequest& request, const std::filesystem::path& dir,
+                 const std::atomic<bool>& cancel) override;
+  std::pair<int, int> ImageSize() const override;
+
+ private:
+  std::filesystem::path scan_dir_;
+  int width_ = 0;
+  int height_ = 0;
+};
+
+/// The methods this build offers for each processing stage (config keys daemon.processing.*).
+std::vector<std::string> AvailableDepthMethods();
+std::vector<std::string> AvailableHandleMethods();
+std::vector<std::string> AvailableObjectMethods();
+
+/// The processing step for the configured methods. Throws std::invalid_argument naming the key
+/// for a method not in the lists above.
+std::unique_ptr<ProcessingStep> MakeProcessing(const ProcessingConfig& config,
+                                               const std::string& frame_id);
+
+/// The acquisition step the configuration names. Throws std::runtime_error naming the key.
+std::unique_ptr<AcquisitionStep> MakeAcquisition(const AcquisitionConfig& config);
+
+/// A tight oriented box of points by principal components (rows of axes = principal directions,
+/// largest first, right-handed); the box of an empty set is empty at the origin.
+OrientedBox PrincipalBox(const std::vector<Eigen::Vector3f>& points_m);
+
+/// An ideal simulated joint set (ros2_control's mock_components::GenericSystem): commands are
+/// mirrored to the measured positions, velocity is the change per Read. Faults can be injected
+/// (InjectFault) and are cleared by ResetFaults. Thread-safe.
+class MirrorJointBus : public JointBus {
+ public:
+  MirrorJointBus(std::vector<std::string> names, std::vector<double> initial_rad);
+  std::size_t size() const override { return names_.size(); }
+  const std::vector<std::string>& names() const override { return names_; }
+  Status Open() override;
+  Status Enable() override;
+  Status Disable() override;
+  Status ResetFaults() override;
+  Status Read(std::vector<JointState>* states) override;
+  Status Write(const std::vector<double>& target_position_rad) override;
+  void Close() override;
+  /// The joint reports `text` as its fault from the next Read on, and drops out of enabled.
+  void InjectFault(std::size_t joint, std::string text);
+
+ private:
+  mutable std::mutex mutex_;
+  std::vector<std::string> names_;
+  std::vector<double> position_rad_;
+  std::vector<double> last_rad_;
+  std::vector<std::string> fault_;
+  std::int64_t last_read_ns_ = 0;
+  bool open_ = false;
+  bool enabled_ = false;
+};
+
+}  // namespace armeye::daemon

@@ -1,0 +1,201 @@
+// armeyed as a process: start-up validation, requests over loopback DDS from `armeye request`,
+// `armeye listen`, and SIGTERM. Every child process is killed when a test ends.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "../daemon/src/daemon_test_scan.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+/// Loopback DDS and a random domain for this test process and its children.
+int UseLoopbackDds() {
+  static const int domain = [] {
+    setenv(
+        "CYCLONEDDS_URI",
+        (std::string("file://") + ARMEYE_SOURCE_DIR + "/configs/cyclonedds-loopback.xml").c_str(),
+        1);
+    std::random_device rd;
+    const int d = 1 + static_cast<int>(rd() % 100);
+    setenv("ROS_DOMAIN_ID", std::to_string(d).c_str(), 1);
+    return d;
+  }();
+  return domain;
+}
+
+/// A child process, SIGKILLed on destruction unless it was waited for.
+class Child {
+ public:
+  Child(const std::vector<std::string>& argv, const fs::path& log) {
+    pid_ = fork();
+    if (pid_ == 0) {
+      std::FILE* f = std::fopen(log.c_str(), "w");
+      if (f) {
+        dup2(fileno(f), 1);
+        dup2(fileno(f), 2);
+      }
+      std::vector<char*> args;
+      for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+      args.push_back(nullptr);
+      execv(args[0], args.data());
+      _exit(127);
+    }
+  }
+  ~Child() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  /// Sends `sig` and waits up to timeout_s; returns the exit status, or -1 on timeout.
+  int SignalAndWait(int sig, double timeout_s, double* seconds) {
+    kill(pid_, sig);
+    const auto t0 = Clock::now();
+    while (std::chrono::duration<double>(Clock::now() - t0).count() < timeout_s) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        *seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+struct Output {
+  int exit_code = -1;
+  std::string out;
+};
+
+Output RunCli(const std::string& args) {
+  const std::string cmd = std::string(ARMEYE_CLI) + " " + args + " 2>/dev/null";
+  std::FILE* p = popen(cmd.c_str(), "r");
+  Output o;
+  std::array<char, 4096> buf;
+  while (std::fgets(buf.data(), buf.size(), p)) o.out += buf.data();
+  const int status = pclose(p);
+  o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return o;
+}
+
+fs::path TempDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() /
+                     ("armeye_daemon_service_" + name + "_" + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+fs::path WriteConfig(const fs::path& root) {
+  armeye::WriteScan(armeye::daemon::testing::MakeDoorScan(), root / "recorded");
+  const fs::path cfg = root / "daemon.yaml";
+  std::ofstream(cfg) << "daemon:\n"
+                        "  state_dir: state\n"
+                        "  control_rate_hz: 50\n"
+                        "  scan_budget: {max_scans: 3, max_megabytes: 100}\n"
+                        "  arm: {driver: mirror, joints: [j1, j2, j3, j4, j5]}\n"
+                        "  acquisition: {source: replay, replay_scan: recorded}\n"
+                        "dds: {frame_id: base_link}\n";
+  return cfg;
+}
+
+TEST(DaemonService, StartupRejectsABadConfigurationWithOneLinePerKey) {
+  const fs::path root = TempDir("badconfig");
+  const fs::path cfg = root / "bad.yaml";
+  std::ofstream(cfg) << "daemon:\n  queue_capacity: -3\n  scan_budget: {max_scans: 0}\n"
+                        "  acquisition: {source: camera}\n";
+  const std::string cmd = std::string(ARMEYED) + " --config " + cfg.string() + " 2>&1";
+  std::FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (std::fgets(buf.data(), buf.size(), p)) out += buf.data();
+  const int status = pclose(p);
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  EXPECT_NE(out.find("bad.yaml: daemon.queue_capacity: must be in [0, 64], got -3\n"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("daemon.scan_budget.max_scans: must be >= 1, got 0\n"), std::string::npos);
+  EXPECT_NE(out.find("daemon.acquisition.source: 'camera'"), std::string::npos);
+  EXPECT_NE(out.find("daemon.state_dir: not set"), std::string::npos);
+}
+
+TEST(DaemonService, ServesRequestsFromTheCliOverDdsAndExitsCleanlyOnSigterm) {
+  UseLoopbackDds();
+  const fs::path root = TempDir("serve");
+  const fs::path cfg = WriteConfig(root);
+  Child daemon({ARMEYED, "--config", cfg.string()}, root / "armeyed.log");
+
+  const Output door = RunCli("request door --json --timeout 20 --id door-1");
+  ASSERT_EQ(door.exit_code, 0) << door.out;
+  const nlohmann::json j = nlohmann::json::parse(door.out);
+  EXPECT_EQ(j["request_id"], "door-1");
+  EXPECT_EQ(j["status"], "OK");
+  ASSERT_EQ(j["handles"].size(), 1u);
+  const armeye::HandleTruth truth = *armeye::daemon::testing::MakeDoorScan().gt.handle;
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(j["handles"][0]["center_base_m"][k].get<double>(), truth.box.center_m[k], 1e-6);
+    EXPECT_NEAR(j["handles"][0]["size_m"][k].get<double>(), truth.box.size_m[k], 1e-6);
+  }
+  EXPECT_TRUE(fs::exists(fs::path(j["scan_dir"].get<std::string>()) / "scan.yaml"));
+  EXPECT_EQ(fs::path(j["scan_dir"].get<std::string>()).parent_path(), root / "state" / "scans");
+
+  const Output objects = RunCli("request objects --json --timeout 20");
+  ASSERT_EQ(objects.exit_code, 0) << objects.out;
+  const nlohmann::json o = nlohmann::json::parse(objects.out);
+  ASSERT_EQ(o["objects"].size(), 2u);
+  EXPECT_EQ(o["objects"][0]["points"], 160);
+  EXPECT_EQ(o["objects"][1]["points"], 100);
+
+  const Output bad = RunCli("request mode 9 --json --timeout 20");
+  EXPECT_EQ(bad.exit_code, 3);
+  const nlohmann::json b = nlohmann::json::parse(bad.out);
+  EXPECT_EQ(b["status"], "REJECTED");
+  EXPECT_NE(b["message"].get<std::string>().find("mode 9 is not"), std::string::npos);
+
+  const Output outside = RunCli("request pixel 64 0 --json --timeout 20");
+  EXPECT_EQ(outside.exit_code, 3);
+  EXPECT_EQ(nlohmann::json::parse(outside.out)["status"], "REJECTED");
+
+  const Output status = RunCli("listen status --count 1 --json --duration 10");
+  ASSERT_EQ(status.exit_code, 0);
+  const nlohmann::json s = nlohmann::json::parse(status.out);
+  ASSERT_EQ(s["samples"].size(), 1u);
+  EXPECT_EQ(s["samples"][0]["data"]["state"], "active");
+  EXPECT_EQ(s["samples"][0]["data"]["requests"]["received"], 4);
+
+  // Four requests made two scans; budget of three keeps them all. Two more prune the oldest.
+  ASSERT_EQ(RunCli("request door --timeout 20").exit_code, 0);
+  ASSERT_EQ(RunCli("request door --timeout 20").exit_code, 0);
+  int scans = 0;
+  for (const auto& e : fs::directory_iterator(root / "state" / "scans")) scans += e.is_directory();
+  EXPECT_EQ(scans, 3);
+
+  double seconds = 0;
+  EXPECT_EQ(daemon.SignalAndWait(SIGTERM, 2.0, &seconds), 0);
+  EXPECT_LT(seconds, 2.0);
+  std::ifstream log(root / "armeyed.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), {});
+  EXPECT_NE(text.find("state finalized"), std::string::npos) << text;
+}
+
+}  // namespace
