@@ -31,7 +31,8 @@ Status Scanner::SolvePlan(const ScanPlan& plan, const std::vector<double>& seed,
   for (std::size_t i = 0; i < plan.T_base_camera.size(); ++i) {
     const IkResult r = chain_.InverseKinematics(plan.T_base_camera[i], q, options_.ik);
     std::ostringstream where;
-    where << "pose " << i << " at (" << plan.T_base_camera[i].translation().transpose() << ") m";
+    where << "pose " << i + 1 << "/" << plan.T_base_camera.size() << " at ("
+          << plan.T_base_camera[i].translation().transpose() << ") m";
     if (!r.ok()) {
       std::ostringstream s;
       s << where.str() << " is unreachable: closest position " << r.position_error_m * 1e3
@@ -105,8 +106,13 @@ ScanResult Scanner::Acquire(const ScanPlan& plan, const std::filesystem::path& o
   if (!control_.Latest(&now)) return finish(Status::Error("no joint readings yet"));
   std::vector<std::vector<double>> goals;
   std::vector<double> orientation_error;
-  if (Status st = SolvePlan(plan, now.position_rad, &goals, &orientation_error); !st)
-    return finish(st);
+  if (!options_.ik_seed_rad.empty() && options_.ik_seed_rad.size() != chain_.size())
+    return finish(Status::Error("scanner: ik seed has " +
+                                std::to_string(options_.ik_seed_rad.size()) + " joints, the arm " +
+                                std::to_string(chain_.size())));
+  const std::vector<double>& seed =
+      options_.ik_seed_rad.empty() ? now.position_rad : options_.ik_seed_rad;
+  if (Status st = SolvePlan(plan, seed, &goals, &orientation_error); !st) return finish(st);
   report(ScanProgress::Event::kPlanned, -1,
          std::to_string(n) + " poses solved; camera " + camera_.description());
 
@@ -123,7 +129,7 @@ ScanResult Scanner::Acquire(const ScanPlan& plan, const std::filesystem::path& o
   }
 
   for (int i = 0; i < n; ++i) {
-    const std::string pose = "pose " + std::to_string(i) + "/" + std::to_string(n);
+    const std::string pose = "pose " + std::to_string(i + 1) + "/" + std::to_string(n);
     if (cancel && cancel->load()) return finish(Status::Error("cancelled before " + pose));
     report(ScanProgress::Event::kMoving, i, "");
     const std::int64_t move_start = MonotonicNowNs();

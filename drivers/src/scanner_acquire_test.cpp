@@ -145,7 +145,7 @@ TEST_F(ScanRig, DriveFaultAbortsWithTheReasonAndKeepsTheFramesTaken) {
       bus->InjectFault(1, "EMCY 0x7500 communication");
   });
   ASSERT_FALSE(r.status);
-  EXPECT_NE(r.status.message().find("pose 2/5"), std::string::npos) << r.status.message();
+  EXPECT_NE(r.status.message().find("pose 3/5"), std::string::npos) << r.status.message();
   EXPECT_NE(r.status.message().find("EMCY 0x7500"), std::string::npos) << r.status.message();
   EXPECT_EQ(r.frames_written, 2);
   const Scan s = ReadScan(dir);
@@ -159,7 +159,7 @@ TEST_F(ScanRig, MissingFrameAbortsAndKeepsTheFramesTaken) {
   const fs::path dir = Dir("noframe");
   const ScanResult r = scanner.Acquire(Line(5), dir);
   ASSERT_FALSE(r.status);
-  EXPECT_NE(r.status.message().find("pose 3/5: capture: fake camera: no frame within"),
+  EXPECT_NE(r.status.message().find("pose 4/5: capture: fake camera: no frame within"),
             std::string::npos)
       << r.status.message();
   const Scan s = ReadScan(dir);
@@ -191,7 +191,7 @@ TEST_F(ScanRig, UnreachablePlanIsRefusedBeforeTheArmMoves) {
   const fs::path dir = Dir("unreachable");
   const ScanResult r = scanner.Acquire(plan, dir);
   ASSERT_FALSE(r.status);
-  EXPECT_NE(r.status.message().find("pose 2"), std::string::npos) << r.status.message();
+  EXPECT_NE(r.status.message().find("pose 3/3"), std::string::npos) << r.status.message();
   EXPECT_NE(r.status.message().find("unreachable"), std::string::npos) << r.status.message();
   EXPECT_EQ(bus->TruePositions(), before);
   EXPECT_EQ(r.frames_written, 0);

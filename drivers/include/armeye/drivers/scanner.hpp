@@ -81,6 +81,9 @@ struct ScannerOptions {
   double max_orientation_error_rad = 0.05;
   /// Depth unit of the scan's 16-bit depth PNGs (ground truth in simulation).
   double depth_unit_m = 0.0001;
+  /// Seed of the first pose's IK (a nominal "ready" posture, which picks the elbow and wrist
+  /// branch); empty = the measured joints.
+  std::vector<double> ik_seed_rad;
 
   bool IsValid(std::string* error) const;
 };
