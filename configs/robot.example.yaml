@@ -41,5 +41,43 @@ modbus:
               actual_velocity: 6, fault_code: 8}
   estop_discrete_input: 0
 
+# Measure your arm: the DH table of configs/sim.yaml.
+kinematics:
+  convention: standard
+  chain:
+    - {joint: waist,       a_m: 0.0,   alpha_deg: 90, d_m: 0.254, theta_offset_deg: 0}
+    - {joint: shoulder,    a_m: 0.254, alpha_deg: 0,  d_m: 0.0,   theta_offset_deg: 90}
+    - {joint: elbow,       a_m: 0.254, alpha_deg: 0,  d_m: 0.0,   theta_offset_deg: 0}
+    - {joint: wrist_pitch, a_m: 0.0,   alpha_deg: 90, d_m: 0.0,   theta_offset_deg: 90}
+    - {joint: wrist_roll,  a_m: 0.0,   alpha_deg: 0,  d_m: 0.05,  theta_offset_deg: 0}
+
+control:
+  rate_hz: 250
+  realtime_priority: 50          # SCHED_FIFO when the service may (CAP_SYS_NICE); reported
+  max_following_error_deg: 2
+  settle: {position_tolerance_deg: 0.02, velocity_tolerance_deg_s: 0.3, cycles: 50}
+
+# Intrinsics from your calibration (OpenCV conventions) at the size the camera streams.
+camera:
+  type: v4l2
+  device: /dev/video0
+  pixel_format: auto             # GREY, then YUYV, then MJPG
+  fps: 15
+  buffers: 4
+  intrinsics: {width: 656, height: 491, fx: 1616.0, fy: 1616.0, cx: 327.5, cy: 245.0,
+               distortion: [0, 0, 0, 0, 0]}
+  T_flange_camera: {position_m: [0.03, 0.0, 0.06], rpy_deg: [90, 0, 90]}
+
+scanner:
+  poses: 17
+  spacing_m: 0.01
+  reference: middle
+  target: {position_m: [0.35, 0.0, 0.33], look_at_m: [1.0, 0.0, 0.33]}
+  ik_seed_deg: [0, -17, -86, -77, 0]
+  settle_timeout_s: 15
+  capture_timeout_s: 2
+  max_stamp_offset_s: 0.02
+  max_capture_velocity_deg_s: 0.5
+
 simulation:
   spawn_drives: false

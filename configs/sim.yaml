@@ -5,6 +5,7 @@
 # the endpoints below are used when the drives are started by hand:
 #   armeye sim drives --config configs/sim.yaml &
 #   armeye joints --config configs/sim.yaml        (after setting spawn_drives: false)
+#   armeye scan --config configs/sim.yaml --out /tmp/door-scan   (spawns the drives itself)
 # ARMEYE_CAN_INTERFACE / ARMEYE_MODBUS_TCP override them for parallel runs.
 robot:
   name: armeye-sim-5dof
@@ -38,15 +39,62 @@ can:
 
 modbus:
   tcp: "127.0.0.1:15020"
-  timeout_ms: 3
+  timeout_ms: 20              # per request; generous: the simulated servos share a loaded CPU
   retries: 1
   word_order: big
   registers: {control_word: 0, target: 1, status_word: 3, actual_position: 4,
               actual_velocity: 6, fault_code: 8}
   estop_discrete_input: 0
 
+# Standard Denavit-Hartenberg table of a CRS A255-like arm (254 mm links), base to flange. With
+# the wrist-roll axis vertical the flange points down and the camera, mounted off that axis,
+# looks horizontally: waist, shoulder and elbow place it, pitch keeps the roll axis vertical and
+# roll turns the camera's heading, so the 5 joints hold a level camera anywhere in reach.
+kinematics:
+  convention: standard
+  chain:
+    - {joint: waist,       a_m: 0.0,   alpha_deg: 90, d_m: 0.254, theta_offset_deg: 0}
+    - {joint: shoulder,    a_m: 0.254, alpha_deg: 0,  d_m: 0.0,   theta_offset_deg: 90}
+    - {joint: elbow,       a_m: 0.254, alpha_deg: 0,  d_m: 0.0,   theta_offset_deg: 0}
+    - {joint: wrist_pitch, a_m: 0.0,   alpha_deg: 90, d_m: 0.0,   theta_offset_deg: 90}
+    - {joint: wrist_roll,  a_m: 0.0,   alpha_deg: 0,  d_m: 0.05,  theta_offset_deg: 0}
+  ik: {max_iterations: 200, position_tolerance_m: 1.0e-5, orientation_tolerance_deg: 0.005}
+
+# The control cycle (its own thread).
+control:
+  rate_hz: 250
+  history_s: 5
+  realtime_priority: 20         # SCHED_FIFO when allowed (reported in the scan summary)
+  max_following_error_deg: 15   # the drives brake on a v^2/2a curve: they lag fast moves
+  settle: {position_tolerance_deg: 0.02, velocity_tolerance_deg_s: 0.3, cycles: 25}
+
+# The end-effector camera: the thesis' Basler A601f with a 16 mm lens (the scene's sensor gives
+# the intrinsics in simulation). Hand-eye: optical axis = flange x, image down = flange z (the
+# roll axis), 6 cm below and 3 cm in front of the flange.
+camera:
+  type: sim
+  T_flange_camera: {position_m: [0.03, 0.0, 0.06], rpy_deg: [90, 0, 90]}
+
+# The thesis' scan: 17 positions 1 cm apart on a horizontal line along the image's x axis,
+# centred on the target reference pose, reference = the middle one.
+scanner:
+  poses: 17
+  spacing_m: 0.01
+  reference: middle
+  target: {position_m: [0.35, 0.0, 0.33], look_at_m: [1.0, 0.0, 0.33]}
+  ik_seed_deg: [0, -17, -86, -77, 0]   # the "ready" posture: elbow up, roll axis vertical
+  settle_timeout_s: 10
+  capture_timeout_s: 2
+  max_stamp_offset_s: 0.02
+  max_capture_velocity_deg_s: 0.5
+
 simulation:
   spawn_drives: true
   drives:
     noise_counts: 0.5
     faults: []    # e.g. [{joint: shoulder, type: silent_heartbeat, after_s: 5}]
+  # The simulated camera (camera.type: sim) renders this scene at FK(encoder readings) x hand-eye.
+  scene: scenes/door/paint-lever.yaml   # relative to this file; armeye scan --scene replaces it
+  scene_placement: align_reference      # the scene's reference view lands on scanner.target
+  camera: {fps: 15, sensor_noise: true, projector: true, threads: 1}   # leave a core to the drives
+  ideal_joints: false                   # true: in-process ideal drives instead of the above

@@ -6,13 +6,15 @@
 #include "armeye/drivers/arm.hpp"
 #include "armeye/drivers/arm_clock.hpp"
 #include "armeye/drivers/arm_ideal_bus.hpp"
+#include "armeye/drivers/joints_factory.hpp"
 #include "armeye/sim/scene.hpp"
 
 namespace armeye {
 
 struct Robot::BusHandle {
   std::unique_ptr<IdealJointBus> ideal;
-  JointBus* get() { return ideal.get(); }
+  ArmBus arm;  // CANopen / Modbus joints, and the simulated drives process when spawned
+  JointBus* get() { return ideal ? ideal.get() : arm.joints.get(); }
 };
 
 Robot::Robot(RobotConfig config) : config_(std::move(config)) {
@@ -40,12 +42,25 @@ Status Robot::Start() {
     if (initial.empty()) initial = config_.scanner.ik_seed_rad;
     bus_->ideal = std::make_unique<IdealJointBus>(config_.chain.names(), config_.limits, initial);
   } else {
-    bus_.reset();
-    return Status::Error(config_.file.string() +
-                         ": joints: this build has no CAN/Modbus joint drivers yet; set "
-                         "simulation.ideal_joints: true (or pass --ideal-joints)");
+    // The joint drivers read their own sections of the same file (and spawn the simulated
+    // drives when simulation.spawn_drives is set).
+    const std::string path = config_.file.string();
+    BusConfig bus_config;
+    try {
+      bus_config = LoadBusConfig(path);
+    } catch (const std::exception& e) {
+      bus_.reset();
+      return Status::Error(e.what());
+    }
+    SimDrivesProcess::Options o;
+    o.armeye_path = config_.armeye_executable;
+    if (Status st = StartArmBus(path, &bus_config, o, &bus_->arm); !st) {
+      bus_.reset();
+      return Status::Error("joints: " + st.message());
+    }
   }
   joints_ = bus_->get();
+  if (!joints_) return fail("joints: no joint bus was created", Status());
   if (joints_->names() != config_.chain.names())
     return fail("joints: the bus joints differ from kinematics.chain", Status());
   if (Status st = joints_->Open(); !st) return fail("joints: open: ", st);
@@ -66,7 +81,7 @@ Status Robot::Start() {
       o.T_base_scene = T_base_scene_;
       ControlLoop* control = control_.get();
       const KinematicChain* chain = &config_.chain;
-      const double max_offset_s = config_.scanner.max_stamp_offset_s;
+      const double max_offset_s = config_.scanner.capture_timeout_s;
       CameraPoseSource pose = [control, chain, max_offset_s](std::int64_t stamp_ns,
                                                              Eigen::Isometry3d* T) {
         // The exposure instant must be covered by a reading: wait for the cycle after it.

@@ -366,6 +366,11 @@ bool ControlLoop::Nearest(std::int64_t stamp_ns, JointSample* out, std::int64_t*
   return true;
 }
 
+bool ControlLoop::Around(std::int64_t stamp_ns, JointSample* before, JointSample* after) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return history_.Around(stamp_ns, before, after);
+}
+
 Status ControlLoop::fault() const {
   std::lock_guard<std::mutex> lock(mu_);
   return fault_;

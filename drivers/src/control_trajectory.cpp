@@ -148,4 +148,13 @@ bool JointHistory::Nearest(std::int64_t stamp_ns, JointSample* out) const {
   return true;
 }
 
+bool JointHistory::Around(std::int64_t stamp_ns, JointSample* before, JointSample* after) const {
+  auto it = std::upper_bound(samples_.begin(), samples_.end(), stamp_ns,
+                             [](std::int64_t t, const JointSample& s) { return t < s.stamp_ns; });
+  if (it == samples_.begin() || it == samples_.end()) return false;
+  *after = *it;
+  *before = *std::prev(it);
+  return true;
+}
+
 }  // namespace armeye

@@ -154,11 +154,11 @@ ScanResult Scanner::Acquire(const ScanPlan& plan, const std::filesystem::path& o
           pose + ": capture: the camera delivered a " + std::to_string(frame.image.cols) + "x" +
           std::to_string(frame.image.rows) + " image, expected " +
           std::to_string(header.camera.width) + "x" + std::to_string(header.camera.height)));
-    // The exposure must be covered by readings: wait (briefly) for the cycle after the stamp.
+    // The exposure must be covered by readings: wait for the first cycle after the stamp.
     const std::int64_t wait_until =
-        MonotonicNowNs() + static_cast<std::int64_t>(options_.max_stamp_offset_s * 1e9);
+        MonotonicNowNs() + static_cast<std::int64_t>(options_.capture_timeout_s * 1e9);
     JointSample latest;
-    while (control_.Latest(&latest) && latest.stamp_ns < frame.stamp_ns &&
+    while (control_.Latest(&latest) && latest.stamp_ns <= frame.stamp_ns &&
            MonotonicNowNs() < wait_until)
       std::this_thread::sleep_for(std::chrono::microseconds(500));
     JointSample js;
@@ -166,11 +166,23 @@ ScanResult Scanner::Acquire(const ScanPlan& plan, const std::filesystem::path& o
     if (!control_.Nearest(frame.stamp_ns, &js, &offset_ns))
       return finish(Status::Error(pose + ": no encoder readings recorded"));
     if (std::abs(static_cast<double>(offset_ns)) * 1e-9 > options_.max_stamp_offset_s) {
-      std::ostringstream s;
-      s << pose << ": the nearest encoder reading is " << offset_ns * 1e-6
-        << " ms from the frame (limit " << options_.max_stamp_offset_s * 1e3
-        << " ms): camera and encoder clocks disagree or the history is too short";
-      return finish(Status::Error(s.str()));
+      // A late control cycle (a loaded machine) leaves a gap around the exposure. That is harmless
+      // when the readings on both sides show the arm at rest at the same place.
+      JointSample before, after;
+      bool at_rest = control_.Around(frame.stamp_ns, &before, &after);
+      for (std::size_t j = 0; at_rest && j < before.position_rad.size(); ++j)
+        at_rest = std::abs(after.position_rad[j] - before.position_rad[j]) <=
+                      control_.options().settle.position_tolerance_rad &&
+                  std::abs(before.velocity_rad_s[j]) <= options_.max_capture_velocity_rad_s &&
+                  std::abs(after.velocity_rad_s[j]) <= options_.max_capture_velocity_rad_s;
+      if (!at_rest) {
+        std::ostringstream s;
+        s << pose << ": the nearest encoder reading is " << offset_ns * 1e-6
+          << " ms from the frame (limit " << options_.max_stamp_offset_s * 1e3
+          << " ms) and the readings around it do not show the arm at rest: camera and encoder "
+             "clocks disagree or the control cycle stalled";
+        return finish(Status::Error(s.str()));
+      }
     }
     if (Status f = control_.fault(); !f) return finish(Status::Error(pose + ": " + f.message()));
     for (std::size_t j = 0; j < js.velocity_rad_s.size(); ++j) {

@@ -212,6 +212,7 @@ TEST_F(ScanRig, CancelStopsAfterTheCurrentFrame) {
 
 TEST_F(ScanRig, FrameWithoutEncoderReadingsNearItsStampIsRefused) {
   camera.stamp_offset_ns = 2000000000LL;  // camera clock 2 s ahead of the encoders
+  options.capture_timeout_s = 0.3;
   Scanner scanner(chain, *control, camera, options);
   const ScanResult r = scanner.Acquire(Line(3), Dir("stamps"));
   ASSERT_FALSE(r.status);

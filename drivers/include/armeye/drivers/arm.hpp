@@ -67,6 +67,9 @@ struct RobotConfig {
   bool align_scene_to_target = true;  ///< simulation.scene_placement: align_reference
   Eigen::Isometry3d T_base_scene = Eigen::Isometry3d::Identity();  ///< when not aligned
   SimCameraOptions sim_camera;
+  /// The armeye executable that `simulation.spawn_drives` runs as `armeye sim drives`;
+  /// empty = this process's own executable (right for the armeye CLI, not for armeyed).
+  std::string armeye_executable;
 };
 
 /// Command-line overrides of a configuration.

@@ -107,6 +107,8 @@ class JointHistory {
   void Push(JointSample sample);
   /// The sample whose stamp is nearest to stamp_ns; false when empty.
   bool Nearest(std::int64_t stamp_ns, JointSample* out) const;
+  /// The last sample at or before stamp_ns and the first after it; false unless both exist.
+  bool Around(std::int64_t stamp_ns, JointSample* before, JointSample* after) const;
   std::size_t size() const { return samples_.size(); }
 
  private:
@@ -168,6 +170,8 @@ class ControlLoop {
   bool Latest(JointSample* out) const;
   /// Readings nearest in time to stamp_ns, and how far off they are (ns) in *offset_ns.
   bool Nearest(std::int64_t stamp_ns, JointSample* out, std::int64_t* offset_ns = nullptr) const;
+  /// The readings just before and just after stamp_ns; false unless both are in the history.
+  bool Around(std::int64_t stamp_ns, JointSample* before, JointSample* after) const;
   /// Ok, or the latched fault.
   Status fault() const;
   /// Clears a latched fault: ResetFaults + Enable on the bus, setpoint = measured positions.
