@@ -73,6 +73,23 @@ void BM_SimRenderFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_SimRenderFrame)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// Peer of BM_SimRenderFrame/1 in the same run: the same scene with the projector and the
+// shadows switched off (what the shadow rays and the dot pattern cost).
+void BM_SimRenderFrameNoShadowsNoProjector(benchmark::State& state) {
+  armeye::sim::Scene scene = Scene20();
+  scene.projector.enabled = false;
+  for (armeye::sim::PointLight& l : scene.lights) l.shadows = false;
+  armeye::sim::RenderOptions options;
+  options.threads = 1;
+  int frame = 0;
+  for (auto _ : state) {
+    const auto view = armeye::sim::Render(scene, scene.sensor.camera,
+                                          scene.trajectory.Pose(frame++ % 17), options);
+    benchmark::DoNotOptimize(view.image.data);
+  }
+}
+BENCHMARK(BM_SimRenderFrameNoShadowsNoProjector)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // A whole 17-frame scan with ground truth (labels, appearance image, handle-free).
 void BM_SimRenderScan(benchmark::State& state) {
   const armeye::sim::Scene& scene = Scene20();

@@ -279,12 +279,15 @@ Frame Prepare(const Scene& scene, const PinholeCamera& camera, const Eigen::Isom
   return f;
 }
 
-// True when the segment p + t (q - p), t in (0, 1), hits any primitive.
+// True when the segment p + t (q - p), t in (0, 1), hits any primitive. `self` is the primitive
+// p lies on, skipped: every shape is convex, so it cannot hide a point on its own surface from a
+// light on the outer side of the tangent plane (the caller only asks for those).
 bool Occluded(const Frame& f, const LightGrid& grid, const Eigen::Vector3d& p,
-              const Eigen::Vector3d& q) {
+              const Eigen::Vector3d& q, int self) {
   const Eigen::Vector3d d = q - p;
   const double dd = d.squaredNorm();
   for (int k : grid.Candidates(p)) {
+    if (k == self) continue;
     const Placed& prim = f.prims[static_cast<std::size_t>(k)];
     if (prim.radius_m < kInf) {
       // Distance from the bounding sphere's centre to the segment.
@@ -304,9 +307,10 @@ struct Shade {
   Eigen::Vector3d pattern;  // radiance the projector adds
 };
 
-Shade ShadePoint(const Frame& f, const Placed& prim, const Eigen::Vector3d& p_local,
+Shade ShadePoint(const Frame& f, int self, const Eigen::Vector3d& p_local,
                  const Eigen::Vector3d& p_base, const Eigen::Vector3d& view_dir_base) {
   const Scene& s = *f.scene;
+  const Placed& prim = f.prims[static_cast<std::size_t>(self)];
   const Material& m = *prim.material;
   Eigen::Vector3d n = prim.R_base_local * detail::NormalLocal(prim.shape, prim.size, p_local);
   if (n.dot(view_dir_base) > 0.0) n = -n;  // two-sided (planes; inside views)
@@ -325,7 +329,7 @@ Shade ShadePoint(const Frame& f, const Placed& prim, const Eigen::Vector3d& p_lo
     const Eigen::Vector3d l = to_light / dist;
     const double cos_in = n.dot(l);
     if (cos_in <= 0.0) continue;
-    if (light.shadows && Occluded(f, f.light_grids[li], p_off, light.position_m)) continue;
+    if (light.shadows && Occluded(f, f.light_grids[li], p_off, light.position_m, self)) continue;
     const double ratio = light.reference_distance_m / dist;
     const double irr = light.intensity * ratio * ratio;
     diffuse += irr * cos_in;
@@ -351,11 +355,14 @@ Shade ShadePoint(const Frame& f, const Placed& prim, const Eigen::Vector3d& p_lo
         const Eigen::Vector3d to_p = pr.T_base_projector.translation() - p_base;
         const double dist = to_p.norm();
         const double cos_in = n.dot(to_p / dist);
-        if (cos_in > 0.0 && !(pr.shadows && Occluded(f, f.projector_grid, p_off,
-                                                     pr.T_base_projector.translation()))) {
-          const double res = pr.resolution_px;
-          const double dots = detail::DotPattern((x + 1.0) * 0.5 * res, (y + 1.0) * 0.5 * res,
-                                                 pr.dot_density, detail::Hash(s.seed, 0xd075u));
+        const double res = pr.resolution_px;
+        const double dots = cos_in > 0.0
+                                ? detail::DotPattern((x + 1.0) * 0.5 * res, (y + 1.0) * 0.5 * res,
+                                                     pr.dot_density, detail::Hash(s.seed, 0xd075u))
+                                : 0.0;
+        // Shadow rays only where a dot lands.
+        if (dots > 0.0 && !(pr.shadows && Occluded(f, f.projector_grid, p_off,
+                                                   pr.T_base_projector.translation(), self))) {
           const double ratio = pr.reference_distance_m / dist;
           out.pattern = albedo * (pr.intensity * ratio * ratio * cos_in * dots);
         }
@@ -390,10 +397,11 @@ void ParallelRows(int rows, int threads, const RowFn& fn) {
 }
 
 // Radiance -> 8-bit: exposure, response curve, optical blur, seeded read noise, rounding.
-cv::Mat Develop(const cv::Mat& radiance, const Sensor& sensor, bool noise, std::uint64_t seed,
+// Works in place on `radiance` (CV_32F), which it overwrites.
+cv::Mat Develop(cv::Mat& radiance, const Sensor& sensor, bool noise, std::uint64_t seed,
                 int threads) {
   const int channels = radiance.channels();
-  cv::Mat value(radiance.size(), radiance.type());
+  cv::Mat& value = radiance;
   const int width = radiance.cols * channels;
   // The response curve 255 e^gamma, tabulated and interpolated linearly (error < 0.01 levels).
   constexpr int kLut = 4096;
@@ -503,7 +511,7 @@ RenderedView Render(const Scene& scene, const PinholeCamera& camera,
       const Eigen::Vector3d p_base = f.c_base + best_t * d_base;
       depth[u] = static_cast<float>(best_t);
       label[u] = static_cast<std::uint16_t>(p.label);
-      const Shade s = ShadePoint(f, p, p_local, p_base, d_base.normalized());
+      const Shade s = ShadePoint(f, best, p_local, p_base, d_base.normalized());
       if (color) {
         // BGR order in memory.
         for (int c = 0; c < 3; ++c) {
