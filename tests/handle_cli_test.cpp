@@ -170,6 +170,11 @@ TEST_F(HandleCli, BadInputGivesOneLineNamingIt) {
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.err, HasSubstr("broken.json"));
 
+  // One frame: nothing to reconstruct depth from, and the error names the scan.
+  r = Cli("handle " + scan + " --out " + out);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr(scan));
+
   r = Cli("eval handle-suite " + (root_ / "nothing_here").string());
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.err, HasSubstr("nothing_here"));

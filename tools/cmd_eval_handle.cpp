@@ -38,7 +38,8 @@ void SetupEvalHandle(CLI::App& app, Run& run) {
   app.add_option("--tol-deg", opt->tolerance_deg, "Normal error beyond which M counts (default 2)");
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(
-      "Example: armeye eval handle scans/door-lever/gt/handle.json out/door-lever/handle.json\n"
+      "Example: armeye eval handle /tmp/door/paint-lever/gt/handle.json "
+      "/tmp/handle/paint-lever/handle.json\n"
       "Error types (thesis table 2.2): L box larger than the handle, F handle protrudes through\n"
       "the front of the box, S through a side, M box misaligned with the door plane.");
   run = [opt] {

@@ -68,7 +68,8 @@ void SetupSuite(CLI::App& app, Run& run) {
   app.add_flag("--json", opt->json, "Print one JSON object");
   AddHandleJobOptions(app, &opt->job, false);
   app.footer(
-      "Example: armeye eval handle-suite scans/door --gt-depth\n"
+      "Example: armeye eval handle-suite /tmp/door  (after armeye sim render-suite "
+      "configs/scenes/door --out /tmp/door)\n"
       "Columns: error types of thesis table 2.2 (L larger, F front, S side, M misaligned), centre\n"
       "error, IoU, door normal error, time of steps 1-4. Exit 1 when a scan fails to load.");
   run = [opt] {
@@ -120,7 +121,8 @@ void SetupSuite(CLI::App& app, Run& run) {
       count_s += r.errors.side;
       count_m += r.errors.misaligned;
     }
-    const std::string depth = opt->job.gt_depth ? "ground truth" : "reconstructed";
+    const std::string depth =
+        opt->job.gt_depth ? "ground truth" : "reconstructed (" + opt->job.depth_method + ")";
     if (opt->json) {
       nlohmann::json j;
       j["depth"] = depth;

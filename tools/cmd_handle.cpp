@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <stdexcept>
 
 #include "armeye/core/camera.hpp"
@@ -13,6 +14,7 @@
 #include "armeye/io/json.hpp"
 #include "armeye/io/ply.hpp"
 #include "armeye/io/scan_io.hpp"
+#include "armeye/perception/depth.hpp"
 #include "armeye/perception/handle_overlay.hpp"
 #include "command.hpp"
 
@@ -31,8 +33,12 @@ HandleOptions HandleJob::Options() const {
 void AddHandleJobOptions(CLI::App& app, HandleJob* job, bool with_depth_file) {
   if (with_depth_file)
     app.add_option("--depth", job->depth_path,
-                   "Reference depth PNG (uint16 in the scan's depth_unit_m, 0 = unknown)");
+                   "Reference depth PNG as `armeye reconstruct` writes it (uint16 in the scan's "
+                   "depth_unit_m, 0 = unknown; undistorted grid when the camera has distortion)");
   app.add_flag("--gt-depth", job->gt_depth, "Use the scan's ground-truth reference depth");
+  app.add_option("--depth-method", job->depth_method,
+                 "Reconstruction when no depth is given: fast (default) or thesis")
+      ->check(CLI::IsMember({"fast", "thesis"}));
   app.add_flag("--thesis", job->thesis,
                "The thesis' method only (no robust door refit, merging, growing, specks)");
   app.add_option("--bandwidth-m", job->bandwidth_m, "Mean shift bandwidth h (default 0.01)");
@@ -46,6 +52,8 @@ HandleRun RunHandle(const Scan& scan, const std::string& scan_path, const Handle
     throw std::runtime_error("--depth and --gt-depth exclude each other");
   HandleRun run;
   const auto t0 = std::chrono::steady_clock::now();
+  run.camera = scan.camera;
+  run.image = scan.ReferenceAppearance();
   cv::Mat depth_m;
   if (job.gt_depth) {
     depth_m = scan.ref().gt_depth_m;
@@ -53,23 +61,41 @@ HandleRun RunHandle(const Scan& scan, const std::string& scan_path, const Handle
       throw std::runtime_error(scan_path + ": reference frame " + std::to_string(scan.reference) +
                                ": no gt_depth for --gt-depth");
     run.depth_source = "ground truth";
-  } else if (!job.depth_path.empty()) {
-    depth_m = ReadDepthPng(job.depth_path, scan.depth_unit_m);
-    if (depth_m.size() != scan.camera.size()) {
-      std::ostringstream s;
-      s << job.depth_path << ": " << depth_m.cols << "x" << depth_m.rows << " depth, the scan's "
-        << "camera is " << scan.camera.width << "x" << scan.camera.height;
-      throw std::runtime_error(s.str());
-    }
-    run.depth_source = job.depth_path;
   } else {
-    throw std::runtime_error(scan_path +
-                             ": no depth: pass --depth <depth.png> or --gt-depth (depth "
-                             "reconstruction is not in this build yet)");
+    if (scan.camera.HasDistortion()) {
+      // Reconstructed depth is on the undistorted grid of the same K.
+      run.camera = scan.camera.Undistorted();
+      run.image = scan.camera.UndistortImage(run.image);
+    }
+    if (!job.depth_path.empty()) {
+      depth_m = ReadDepthPng(job.depth_path, scan.depth_unit_m);
+      if (depth_m.size() != scan.camera.size()) {
+        std::ostringstream s;
+        s << job.depth_path << ": " << depth_m.cols << "x" << depth_m.rows
+          << " depth, the scan's camera is " << scan.camera.width << "x" << scan.camera.height;
+        throw std::runtime_error(s.str());
+      }
+      run.depth_source = job.depth_path;
+    } else {
+      DepthOptions o;
+      if (!ParseDepthMethod(job.depth_method, &o.method))
+        throw std::runtime_error("--depth-method: expected fast or thesis, got " +
+                                 job.depth_method);
+      DepthResult r;
+      try {
+        r = ReconstructDepth(scan, o);
+      } catch (const std::invalid_argument& e) {
+        throw std::runtime_error(scan_path + ": " + e.what());
+      }
+      run.depth_source = "reconstructed (" + ToString(o.method) + ")";
+      run.camera = r.camera;
+      run.points_base_m = r.points_base;
+    }
   }
+  if (run.points_base_m.empty())
+    run.points_base_m = DepthToPointsBase(depth_m, run.camera, scan.ref().T_base_camera);
   run.depth_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  run.points_base_m = DepthToPointsBase(depth_m, scan.camera, scan.ref().T_base_camera);
   run.result = FindHandle(run.points_base_m, scan.ref().T_base_camera.translation(), job.Options());
   return run;
 }
@@ -134,12 +160,12 @@ nlohmann::json WriteHandleOutputs(const std::filesystem::path& dir, const Scan& 
   nlohmann::json j = HandleResultToJson(run.result);
   j["scan"] = scan.name;
   j["depth_source"] = run.depth_source;
-  const cv::Mat& image = scan.ReferenceAppearance();
   std::optional<OrientedBox> truth;
   if (scan.gt.handle && scan.gt.handle->found) truth = scan.gt.handle->box;
-  const cv::Mat overlay = RenderHandleOverlay(image, scan.camera, scan.ref().T_base_camera,
+  const cv::Mat overlay = RenderHandleOverlay(run.image, run.camera, scan.ref().T_base_camera,
                                               run.points_base_m, run.result, truth);
-  const PointCloud cloud = OrganizedToCloud(run.points_base_m, image, {}, run.result.handle_mask);
+  const PointCloud cloud =
+      OrganizedToCloud(run.points_base_m, run.image, {}, run.result.handle_mask);
   std::filesystem::create_directories(dir);
   WriteJsonFile(dir / "handle.json", j);
   WritePly(dir / "handle.ply", cloud);
@@ -203,7 +229,8 @@ void SetupHandle(CLI::App& app, Run& run) {
   app.add_flag("--json", opt->json, "Print one JSON object (handle.json plus vs_truth)");
   AddHandleJobOptions(app, &opt->job, true);
   app.footer(
-      "Example: armeye handle scans/door-lever --out out/door-lever --gt-depth\n"
+      "Without --depth or --gt-depth the depth is reconstructed from the scan's frames.\n"
+      "Example: armeye handle /tmp/door/paint-lever --out /tmp/handle/paint-lever\n"
       "handle.json: {found, status, center_base_m, axes_base, size_m, door_normal_base, n_points,\n"
       "confidence: {separation_m, valley_ratio, fill_fraction, ...}, ...}; axes rows are the long\n"
       "axis, the second axis and the door normal toward the camera (base frame).");

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "armeye/core/camera.hpp"
 #include "armeye/core/scan.hpp"
 #include "armeye/perception/handle.hpp"
 #include "armeye/perception/handle_eval.hpp"
@@ -18,29 +19,34 @@ namespace armeye::cli {
 
 /// Where the reference depth comes from and how the finder is set up.
 struct HandleJob {
-  std::string depth_path;           ///< a depth PNG in the scan's depth_unit_m; empty = not given
-  bool gt_depth = false;            ///< use the scan's ground-truth reference depth
-  bool thesis = false;              ///< HandleOptions::Thesis() instead of the defaults
-  double bandwidth_m = 0.0;         ///< > 0 overrides h
-  int seeds = 0;                    ///< > 0 overrides the number of mean shift seeds
-  double ransac_threshold_m = 0.0;  ///< > 0 overrides t
+  std::string depth_path;             ///< a depth PNG in the scan's depth_unit_m; empty = not given
+  bool gt_depth = false;              ///< use the scan's ground-truth reference depth
+  std::string depth_method = "fast";  ///< ReconstructDepth's method when neither is given
+  bool thesis = false;                ///< HandleOptions::Thesis() instead of the defaults
+  double bandwidth_m = 0.0;           ///< > 0 overrides h
+  int seeds = 0;                      ///< > 0 overrides the number of mean shift seeds
+  double ransac_threshold_m = 0.0;    ///< > 0 overrides t
 
   HandleOptions Options() const;
 };
 
-/// Adds --depth (unless `with_depth_file` is false), --gt-depth, --thesis, --bandwidth-m,
-/// --seeds and --ransac-threshold-m.
+/// Adds --depth (unless `with_depth_file` is false), --gt-depth, --depth-method, --thesis,
+/// --bandwidth-m, --seeds and --ransac-threshold-m.
 void AddHandleJobOptions(CLI::App& app, HandleJob* job, bool with_depth_file);
 
 struct HandleRun {
-  std::string depth_source;  ///< "ground truth", the PNG's path, or the reconstruction method
+  std::string depth_source;  ///< "ground truth", the PNG's path, or "reconstructed (fast)"
   double depth_ms = 0.0;     ///< reading or reconstructing the depth
   cv::Mat points_base_m;     ///< what the finder saw
+  PinholeCamera camera;      ///< the pixel grid of points_base_m (undistorted when reconstructed)
+  cv::Mat image;             ///< the reference appearance on that grid
   HandleResult result;
 };
 
-/// Gets the reference depth as the job says, makes the base-frame cloud and finds the handle.
-/// Throws std::runtime_error naming the scan or file (missing ground truth, wrong depth size).
+/// Gets the reference depth as the job says (ground truth, a PNG on the grid `armeye reconstruct`
+/// writes, or ReconstructDepth), makes the base-frame cloud and finds the handle. Throws
+/// std::runtime_error naming the scan or file (missing ground truth, wrong depth size, a scan
+/// depth reconstruction refuses).
 HandleRun RunHandle(const Scan& scan, const std::string& scan_path, const HandleJob& job);
 
 /// handle.json: the issue 3 box schema plus status, detail, door_normal_base, door_offset_m,

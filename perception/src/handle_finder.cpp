@@ -57,6 +57,8 @@ bool HandleOptions::IsValid(std::string* error) const {
     return Fail(error, "grow_sigmas must not be negative");
   if (!(grow_max_distance_m >= 0.0) || !std::isfinite(grow_max_distance_m))
     return Fail(error, "grow_max_distance_m must not be negative");
+  if (!(box_round_ratio > 0.0) || !std::isfinite(box_round_ratio))
+    return Fail(error, "box_round_ratio must be positive");
   if (!(fill_cell_m > 0.0) || !std::isfinite(fill_cell_m))
     return Fail(error, "fill_cell_m must be positive");
   return true;
@@ -71,6 +73,10 @@ HandleOptions HandleOptions::Thesis() {
   o.merge_adjacent_components = false;
   o.grow_into_door = false;
   o.specks.enabled = false;
+  o.door.truncated_quadratic_score = false;
+  o.door.min_iterations = 0;
+  o.door.score_points = 0;
+  o.box_round_ratio = 1.0;
   return o;
 }
 
@@ -331,7 +337,8 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     result.timings.box_ms = MsSince(t0);
     return;
   }
-  result.box = FitHandleBox(handle_points, result.door_normal_base, result.door_offset_m);
+  result.box = FitHandleBox(handle_points, result.door_normal_base, result.door_offset_m,
+                            options.box_round_ratio);
   result.n_points = static_cast<int>(handle_points.size());
   HandleConfidence& conf = result.confidence;
   conf.n_points = result.n_points;

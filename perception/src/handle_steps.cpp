@@ -34,6 +34,29 @@ int CountInliers(const float* xy, std::size_t n, float nx, float ny, float d, fl
   return count;
 }
 
+// MSAC cost sum_i min(r_i^2, t^2) and the inlier count of the same line.
+double TruncatedCost(const float* xy, std::size_t n, float nx, float ny, float d, float t,
+                     int* count) {
+  const float t2 = t * t;
+  float cost = 0.0f;
+  double total = 0.0;
+  int inliers = 0;
+  constexpr std::size_t kBlock = 4096;  // float partial sums, double across blocks
+  for (std::size_t b = 0; b < n; b += kBlock) {
+    cost = 0.0f;
+    const std::size_t e = std::min(n, b + kBlock);
+    for (std::size_t i = b; i < e; ++i) {
+      const float r = nx * xy[2 * i] + ny * xy[2 * i + 1] - d;
+      const float r2 = r * r;
+      inliers += r2 < t2 ? 1 : 0;
+      cost += std::min(r2, t2);
+    }
+    total += cost;
+  }
+  *count = inliers;
+  return total;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -47,6 +70,8 @@ bool DoorLineOptions::IsValid(std::string* error) const {
   if (!(assumed_inlier_ratio > 0.0 && assumed_inlier_ratio <= 1.0))
     return Fail(error, "door.assumed_inlier_ratio must be in (0, 1]");
   if (max_iterations < 1) return Fail(error, "door.max_iterations must be at least 1");
+  if (min_iterations < 0) return Fail(error, "door.min_iterations must not be negative");
+  if (score_points < 0) return Fail(error, "door.score_points must not be negative");
   if (refine_iterations < 0) return Fail(error, "door.refine_iterations must not be negative");
   if (!(refine_sigmas >= 0.0) || !Finite(refine_sigmas))
     return Fail(error, "door.refine_sigmas must not be negative");
@@ -78,9 +103,24 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
   std::uniform_int_distribution<std::size_t> pick(0, n - 1);
 
   int best = 0;
+  double best_cost = INFINITY;
   float best_nx = 0, best_ny = 0, best_d = 0;
-  int needed = std::min(options.max_iterations, RansacIterations(options.success_probability,
-                                                                 options.assumed_inlier_ratio, 2));
+  // The scoring sample: every stride-th point.
+  std::vector<Eigen::Vector2f> sample;
+  const float* score_xy = xy;
+  std::size_t score_n = n;
+  if (options.score_points > 0 && n > static_cast<std::size_t>(options.score_points)) {
+    const std::size_t stride = (n + options.score_points - 1) / options.score_points;
+    for (std::size_t i = 0; i < n; i += stride) sample.push_back(points[i]);
+    score_xy = sample.data()->data();
+    score_n = sample.size();
+  }
+  auto iterations_for = [&](double w) {
+    return std::min(
+        options.max_iterations,
+        std::max(options.min_iterations, RansacIterations(options.success_probability, w, 2)));
+  };
+  int needed = iterations_for(options.assumed_inlier_ratio);
   int iterations = 0;
   while (iterations < needed) {
     ++iterations;
@@ -93,18 +133,26 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     // which is not perpendicular; the rotation [0 -1; 1 0] is what the text describes).
     const float nx = static_cast<float>(-dy / len), ny = static_cast<float>(dx / len);
     const float d = nx * x(a) + ny * y(a);
-    const int count = CountInliers(xy, n, nx, ny, d, t);
-    if (count > best) {
+    int count = 0;
+    double cost = 0.0;
+    if (options.truncated_quadratic_score) {
+      cost = TruncatedCost(score_xy, score_n, nx, ny, d, t, &count);
+    } else {
+      count = CountInliers(score_xy, score_n, nx, ny, d, t);
+      cost = -count;
+    }
+    if (cost < best_cost) {
+      best_cost = cost;
       best = count;
       best_nx = nx;
       best_ny = ny;
       best_d = d;
-      const double w = std::max(options.assumed_inlier_ratio, static_cast<double>(count) / n);
-      needed =
-          std::min(options.max_iterations, RansacIterations(options.success_probability, w, 2));
+      const double w = std::max(options.assumed_inlier_ratio, static_cast<double>(count) / score_n);
+      needed = iterations_for(w);
     }
   }
-  if (best < 2) return false;
+  if (best < 2 && score_n == n) return false;
+  if (CountInliers(xy, n, best_nx, best_ny, best_d, t) < 2) return false;
 
   // Eqs. 2.9-2.10: the normal is the smallest eigenvector of the inliers' covariance.
   double nx = best_nx, ny = best_ny, d = best_d;
@@ -461,7 +509,8 @@ int LabelClusterComponents(const cv::Mat& cluster_ids, cv::Mat* component_ids,
 // Step 4.
 
 OrientedBox FitHandleBox(const std::vector<Eigen::Vector3f>& points,
-                         const Eigen::Vector3d& door_normal_base, double door_offset_m) {
+                         const Eigen::Vector3d& door_normal_base, double door_offset_m,
+                         double round_ratio) {
   const Eigen::Vector3d& n = door_normal_base;
   if (!n.allFinite() || std::fabs(n.z()) > 1e-9 || std::fabs(n.norm() - 1.0) > 1e-6) {
     std::ostringstream why;
@@ -490,6 +539,8 @@ OrientedBox FitHandleBox(const std::vector<Eigen::Vector3f>& points,
   const Eigen::Matrix2d M = sum_sq / count - mean * mean.transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(M);
   Eigen::Vector2d e1 = eig.eigenvectors().col(1);  // largest eigenvalue last
+  if (eig.eigenvalues()(1) <= 0.0 || eig.eigenvalues()(0) >= round_ratio * eig.eigenvalues()(1))
+    e1 = Eigen::Vector2d::UnitX();  // round: the horizontal door direction
   // A canonical sign: the long axis points along +across, or up when it is vertical.
   if (e1.x() < -1e-12 || (std::fabs(e1.x()) <= 1e-12 && e1.y() < 0)) e1 = -e1;
   // Eq. 2.15: back to the base frame.

@@ -64,6 +64,9 @@ struct HandleOptions {
   double grow_min_offset_m = 0.003;
   double grow_sigmas = 4.0;
   double grow_max_distance_m = 0.03;
+  /// FitHandleBox's round_ratio: a near-round handle takes the horizontal door direction as its
+  /// long axis (the ground truth's convention); 1 = always the principal direction (the thesis).
+  double box_round_ratio = 0.9;
   /// Cell of the grid on the box face parallel to the door used for fill_fraction.
   double fill_cell_m = 0.002;
 

@@ -36,6 +36,15 @@ struct DoorLineOptions {
   /// is then lowered as better inlier ratios are observed (adaptive RANSAC).
   double assumed_inlier_ratio = 0.2;
   int max_iterations = 2000;  ///< hard cap on k
+  /// Beyond the thesis: score a sample by the truncated quadratic sum_i min(r_i^2, t^2) (MSAC)
+  /// instead of the inlier count of eq. 2.7, so a line tilted to catch a door frame 2 cm in
+  /// front does not beat the door. The iteration count still follows the inlier ratio.
+  bool truncated_quadratic_score = true;
+  /// At least this many samples whatever eq. A.1 says (it says 6 for w = 0.8, too few to sample
+  /// two door points when a frame competes), and samples are scored on at most score_points
+  /// evenly strided points (0 = all); the refinement uses all points.
+  int min_iterations = 50;
+  int score_points = 20000;
   /// Least-squares refinements (eqs. 2.9-2.10) on the inliers. The thesis does one, on the
   /// inliers within t.
   int refine_iterations = 3;
@@ -146,8 +155,12 @@ int LabelClusterComponents(const cv::Mat& cluster_ids, cv::Mat* component_ids,
 /// `door_normal_base` must be horizontal and unit (throws std::invalid_argument otherwise); it
 /// becomes the third axis. Axes rows: long, second, normal; right-handed. Empty input gives a
 /// zero box at the origin.
+/// `round_ratio` (beyond the thesis, the ground truth's convention): when the smaller principal
+/// value is at least round_ratio times the larger (a round knob), the long axis is the horizontal
+/// door direction up x n instead of an arbitrary principal direction; >= 1 never.
 OrientedBox FitHandleBox(const std::vector<Eigen::Vector3f>& handle_points_base_m,
-                         const Eigen::Vector3d& door_normal_base, double door_offset_m);
+                         const Eigen::Vector3d& door_normal_base, double door_offset_m,
+                         double round_ratio = 0.9);
 
 // ---------------------------------------------------------------------------------------------
 // Beyond the thesis: specks.
