@@ -50,6 +50,8 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
       {"min_depth_gradient", &p.min_depth_gradient, nullptr, nullptr},
       {"min_neg_curvature", &p.min_neg_curvature, nullptr, nullptr},
       {"seed_erode_px", &p.seed_erode_px, nullptr, nullptr},
+      {"min_boundary_px", nullptr, &p.min_boundary_px, nullptr},
+      {"depth_median_ksize", nullptr, &p.depth_median_ksize, nullptr},
       {"texture_offset_px", nullptr, &p.texture_offset_px, nullptr},
       {"keep_seed_component", nullptr, nullptr, &p.keep_seed_component},
   };
@@ -87,6 +89,10 @@ bool SegmentParams::IsValid(std::string* error) const {
     return fail("threshold floors must be >= 0");
   }
   if (texture_offset_px < 0) return fail("texture_offset_px must be >= 0");
+  if (min_boundary_px < 0) return fail("min_boundary_px must be >= 0");
+  if (depth_median_ksize != 1 && depth_median_ksize != 3 && depth_median_ksize != 5) {
+    return fail("depth_median_ksize must be 1, 3 or 5");
+  }
   return true;
 }
 
@@ -144,13 +150,21 @@ ScenePreparation PrepareScene(const SegmentInput& in, const SegmentParams& param
   SceneFeatures& f = s.features;
   auto t0 = Clock::now();
   f.depth_m = in.depth_m;
+  cv::Mat depth_geo = in.depth_m;  // depth for the geometric features (gradient, curvature)
+  if (params.depth_median_ksize > 1) {
+    cv::Mat filled;
+    filled = in.depth_m.clone();
+    cv::patchNaNs(filled, 0.0);
+    cv::medianBlur(filled, depth_geo, params.depth_median_ksize);
+    depth_geo.setTo(std::numeric_limits<float>::quiet_NaN(), filled <= 0);
+  }
   f.appearance = ComputeAppearance(in.image, params.features);
   s.timings_s.emplace_back("appearance", Since(t0));
   t0 = Clock::now();
-  f.curvature = ComputeCurvature(in.depth_m, in.camera, params.features, &f.curvature_valid);
+  f.curvature = ComputeCurvature(depth_geo, in.camera, params.features, &f.curvature_valid);
   s.timings_s.emplace_back("curvature", Since(t0));
   t0 = Clock::now();
-  f.depth_gradient = DepthGradientMagnitude(in.depth_m, 1.0f);
+  f.depth_gradient = DepthGradientMagnitude(depth_geo, 1.0f);
   cv::Mat valid(size, CV_8U);
   for (int y = 0; y < size.height; ++y) {
     for (int x = 0; x < size.width; ++x) {

@@ -28,6 +28,21 @@ SeedResult DetectSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature,
   r.curvature_threshold =
       std::max(KittlerIllingworthThreshold(neg, neg_mask), params.min_neg_curvature);
   r.boundary = (depth_gradient > r.depth_gradient_threshold) | (neg > r.curvature_threshold);
+  if (params.min_boundary_px > 0) {  // drop specks of depth noise
+    cv::Mat cc, st, ce;
+    const int nb = cv::connectedComponentsWithStats(r.boundary, cc, st, ce, 8, CV_32S);
+    std::vector<std::uint8_t> small(static_cast<std::size_t>(nb), 0);
+    for (int c = 1; c < nb; ++c) {
+      small[static_cast<std::size_t>(c)] = st.at<int>(c, cv::CC_STAT_AREA) < params.min_boundary_px;
+    }
+    for (int y = 0; y < size.height; ++y) {
+      const int* l = cc.ptr<int>(y);
+      std::uint8_t* b = r.boundary.ptr<std::uint8_t>(y);
+      for (int x = 0; x < size.width; ++x) {
+        if (small[static_cast<std::size_t>(l[x])]) b[x] = 0;
+      }
+    }
+  }
   cv::Mat closed = r.boundary | (depth_valid == 0);
   if (params.boundary_dilate_px > 0) {
     const int k = 2 * static_cast<int>(std::ceil(params.boundary_dilate_px)) + 1;

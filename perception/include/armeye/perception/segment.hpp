@@ -53,6 +53,11 @@ struct SegmentParams {
   double min_depth_gradient = 0.01;  ///< floor on the depth-gradient threshold (relative / px)
   double min_neg_curvature = 0.01;   ///< floor on the negative-curvature threshold
   double seed_erode_px = 1.0;        ///< seeds shrink by this much (keeps them off the edge)
+  /// Boundary fragments (8-connected) smaller than this are depth noise and dropped (0 = keep).
+  int min_boundary_px = 40;
+  /// Median filter (3 or 5; 1 = off) of the depth before its gradient and curvature; reconstructed
+  /// depth comes in plane-sweep steps that would otherwise read as edges.
+  int depth_median_ksize = 5;
   // --- pairwise, 3.5 ---
   int texture_offset_px = 3;  ///< texture samples taken this far on each side of an edge
   // --- output ---

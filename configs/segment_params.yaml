@@ -1,0 +1,31 @@
+# armeye segmentation parameters (armeye segment / eval segment --params; armeye learn writes
+# this format). These are the SegmentParams defaults. T and nu were set by hand on the simulated
+# tabletop suite's training half with ground-truth depth; `armeye learn` (thesis 3.6) on the
+# same half did not yet improve on them (docs/seg.md, "Learning").
+T: 0.05
+nu: 4
+median_ksize: 5
+color_space: 0
+texture_smooth_sigma_px: 8
+patch_norm_sigma_px: 15
+curvature_half_window_px: 4
+curvature_min_points: 12
+histogram_bins: 8
+histogram_prior: 0.5
+texture_dims: 3
+texture_components: 5
+curvature_components: 2
+gmm_max_samples: 3000
+gmm_iterations: 12
+background_window_px: 80
+boundary_dilate_px: 2
+band_px: 10
+min_seed_px: 120
+max_seed_fraction: 0.2
+min_depth_gradient: 0.01
+min_neg_curvature: 0.01
+seed_erode_px: 1
+texture_offset_px: 3
+keep_seed_component: 1
+min_boundary_px: 40
+depth_median_ksize: 5
