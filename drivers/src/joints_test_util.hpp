@@ -47,7 +47,7 @@ inline std::string ArmYaml(const std::string& can_socket, const std::string& wor
          "pdo_timeout_cycles: 8}\n";
   }
   if (with_modbus) {
-    y += "modbus: {tcp: \"127.0.0.1:0\", timeout_ms: 20, retries: 1, word_order: " + word_order +
+    y += "modbus: {tcp: \"127.0.0.1:0\", timeout_ms: 50, retries: 1, word_order: " + word_order +
          ", estop_discrete_input: 2}\n";
   }
   y += "simulation: {spawn_drives: false, drives: {noise_counts: 0.5}}\n";

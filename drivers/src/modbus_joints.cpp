@@ -66,6 +66,11 @@ std::string ModbusJointBus::Label(std::size_t j) const {
   return "joint " + joints_[j].name + " (Modbus unit " + std::to_string(joints_[j].unit_id) + ")";
 }
 
+void ModbusJointBus::SetTimeout(int ms) {
+  modbus_set_response_timeout(Ctx(ctx_), ms / 1000, (ms % 1000) * 1000);
+  modbus_set_byte_timeout(Ctx(ctx_), ms / 1000, (ms % 1000) * 1000);
+}
+
 Status ModbusJointBus::Connect() {
   if (!ctx_) {
     if (config_.rtu) {
@@ -80,9 +85,7 @@ Status ModbusJointBus::Connect() {
       ctx_ = modbus_new_tcp(host.c_str(), port);
     }
     if (!ctx_) return Status::Error("Modbus " + endpoint_ + ": " + modbus_strerror(errno));
-    const int ms = config_.timeout_ms;
-    modbus_set_response_timeout(Ctx(ctx_), ms / 1000, (ms % 1000) * 1000);
-    modbus_set_byte_timeout(Ctx(ctx_), ms / 1000, (ms % 1000) * 1000);
+    SetTimeout(config_.timeout_ms);
     modbus_set_error_recovery(Ctx(ctx_), MODBUS_ERROR_RECOVERY_NONE);
   }
   if (connected_) return Status::Ok();
@@ -167,13 +170,18 @@ Status ModbusJointBus::Open() {
   open_ = false;
   stopped_ = false;
   if (Status s = Connect(); !s) return s;
-  for (std::size_t j = 0; j < servos_.size(); ++j) {
+  // Start-up is outside the control cycle: the first answers may take longer (a servo booting,
+  // a loaded host), so Open waits up to 10x the cycle timeout (at least 200 ms) per request.
+  SetTimeout(std::max(10 * config_.timeout_ms, 200));
+  Status result;
+  for (std::size_t j = 0; j < servos_.size() && result; ++j) {
     servos_[j] = Servo{};
-    if (Status s = ReadServo(j); !s) return s;
+    result = ReadServo(j);
     servos_[j].target = servos_[j].feedback.position_counts;
   }
-  open_ = true;
-  return Status::Ok();
+  SetTimeout(config_.timeout_ms);
+  open_ = result.ok();
+  return result;
 }
 
 void ModbusJointBus::StopAll(const std::string& reason) {

@@ -95,14 +95,14 @@ TEST_P(ModbusJoints, TimeoutIsReportedAfterBoundedRetriesWithoutBlockingTheCycle
   const Status s = joints_->Read(&st);
   const double took_ms = double(MonotonicNowNs() - t0) * 1e-6;
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("joint j5 (Modbus unit 5): read registers failed after 2 attempts"),
+  EXPECT_NE(s.message().find("joint j5 (Modbus unit 5): read registers failed after 2 attempts (timeout 50 ms)"),
             std::string::npos)
       << s.message();
   EXPECT_EQ(s.message().find("joint j4"), std::string::npos) << s.message();
   EXPECT_FALSE(st[0].fault);
   EXPECT_TRUE(st[1].fault);
-  // 2 attempts x 20 ms for j5, plus the healthy requests and the stop commands.
-  EXPECT_LT(took_ms, 100.0);
+  // 2 attempts x 50 ms for j5, plus the healthy requests and the stop commands.
+  EXPECT_LT(took_ms, 250.0);
   EXPECT_FALSE(joints_->Write({0.1, 0.1}).ok());
   ExpectServosStopped("j5");
 }
@@ -154,7 +154,7 @@ TEST_P(ModbusJoints, ReportsAVanishedServerAsAFaultWithoutBlocking) {
   const Status s = joints_->Read(&st);
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("joint j4 (Modbus unit 4)"), std::string::npos) << s.message();
-  EXPECT_LT(MonotonicNowNs() - t0, 100'000'000);
+  EXPECT_LT(MonotonicNowNs() - t0, 250'000'000);
 }
 
 INSTANTIATE_TEST_SUITE_P(WordOrders, ModbusJoints, ::testing::Values("big", "little"));

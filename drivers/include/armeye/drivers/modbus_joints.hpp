@@ -45,6 +45,7 @@ class ModbusJointBus final : public JointBus {
  private:
   struct Servo;
   Status Connect();
+  void SetTimeout(int ms);
   /// One request with retries; `request` returns libmodbus' result (-1 = error).
   template <typename F>
   Status Transact(std::size_t joint, const char* what, F request);
