@@ -95,7 +95,8 @@ TEST_P(ModbusJoints, TimeoutIsReportedAfterBoundedRetriesWithoutBlockingTheCycle
   const Status s = joints_->Read(&st);
   const double took_ms = double(MonotonicNowNs() - t0) * 1e-6;
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("joint j5 (Modbus unit 5): read registers failed after 2 attempts (timeout 50 ms)"),
+  EXPECT_NE(s.message().find(
+                "joint j5 (Modbus unit 5): read registers failed after 2 attempts (timeout 50 ms)"),
             std::string::npos)
       << s.message();
   EXPECT_EQ(s.message().find("joint j4"), std::string::npos) << s.message();
