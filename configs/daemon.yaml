@@ -12,16 +12,16 @@ daemon:
     max_scans: 50
     max_megabytes: 2048
   arm:
-    driver: mirror                 # none | mirror (ideal simulated joints)
+    driver: ideal                 # none | ideal (in-process ideal joints) | buses (CAN/Modbus)
     joints: [joint1, joint2, joint3, joint4, joint5]
     initial_rad: [0.0, -0.6, 1.2, 0.3, 0.0]
   acquisition:
     source: replay                 # re-process a recorded armeye-scan/1 folder
     replay_scan: ../../shared/data/holo-000-dev/scans/ref010
   processing:
-    depth: ground_truth
-    handle: ground_truth
-    objects: ground_truth
+    depth: fast                    # fast | thesis | ground_truth
+    handle: thesis                 # thesis | ground_truth
+    objects: ground_truth          # until the segmentation lands
 dds:
   frame_id: base_link
   joint_states_rate_hz: 50

@@ -113,8 +113,10 @@ fs::path WriteConfig(const fs::path& root) {
                         "  state_dir: state\n"
                         "  control_rate_hz: 50\n"
                         "  scan_budget: {max_scans: 3, max_megabytes: 100}\n"
-                        "  arm: {driver: mirror, joints: [j1, j2, j3, j4, j5]}\n"
+                        "  arm: {driver: ideal, joints: [j1, j2, j3, j4, j5]}\n"
                         "  acquisition: {source: replay, replay_scan: recorded}\n"
+                        "  processing: {depth: ground_truth, handle: ground_truth, "
+                        "objects: ground_truth}\n"
                         "dds: {frame_id: base_link}\n";
   return cfg;
 }

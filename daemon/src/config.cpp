@@ -169,8 +169,8 @@ std::vector<std::string> DaemonConfig::Problems(
     p.push_back("daemon.scan_budget.max_megabytes: must be > 0, got " +
                 std::to_string(max_megabytes));
   }
-  if (arm.driver == "mirror") {
-    if (arm.joints.empty()) p.push_back("daemon.arm.joints: the mirror arm needs joint names");
+  if (arm.driver == "ideal") {
+    if (arm.joints.empty()) p.push_back("daemon.arm.joints: the ideal arm needs joint names");
     std::set<std::string> seen;
     for (const std::string& j : arm.joints) {
       if (j.empty()) p.push_back("daemon.arm.joints: a joint name is empty");
@@ -183,8 +183,8 @@ std::vector<std::string> DaemonConfig::Problems(
     for (double v : arm.initial_rad) {
       if (!std::isfinite(v)) p.push_back("daemon.arm.initial_rad: values must be finite");
     }
-  } else if (arm.driver != "none") {
-    p.push_back("daemon.arm.driver: '" + arm.driver + "' is not none or mirror");
+  } else if (arm.driver != "none" && arm.driver != "buses") {
+    p.push_back("daemon.arm.driver: '" + arm.driver + "' is not none, ideal or buses");
   }
   if (acquisition.source == "replay") {
     if (acquisition.replay_scan.empty()) {

@@ -1,7 +1,10 @@
 #include "armeye/daemon/daemon.hpp"
 
+#include <cstdlib>
 #include <stdexcept>
 
+#include "armeye/drivers/arm_ideal_bus.hpp"
+#include "armeye/drivers/joints_factory.hpp"
 #include "armeye/io/json.hpp"
 #include "armeye/io/scan_io.hpp"
 
@@ -14,12 +17,55 @@ double Seconds(Clock::duration d) {
   return std::chrono::duration<double>(d).count();
 }
 
+/// The file's CAN/Modbus joints (and the simulated drives process, when spawned) as one JointBus
+/// that owns them: closing it stops the drives.
+class ConfiguredJointBus : public JointBus {
+ public:
+  explicit ConfiguredJointBus(ArmBus arm) : arm_(std::move(arm)) {}
+  std::size_t size() const override { return arm_.joints->size(); }
+  const std::vector<std::string>& names() const override { return arm_.joints->names(); }
+  Status Open() override { return arm_.joints->Open(); }
+  Status Enable() override { return arm_.joints->Enable(); }
+  Status Disable() override { return arm_.joints->Disable(); }
+  Status ResetFaults() override { return arm_.joints->ResetFaults(); }
+  Status Read(std::vector<JointState>* states) override { return arm_.joints->Read(states); }
+  Status Write(const std::vector<double>& q) override { return arm_.joints->Write(q); }
+  void Close() override { arm_.joints->Close(); }
+
+ private:
+  ArmBus arm_;
+};
+
+/// The armeye CLI that runs `armeye sim drives`: $ARMEYE_CLI, else next to armeyed (installed),
+/// else ../tools/armeye (the build tree).
+std::string FindArmeyeCli() {
+  if (const char* env = std::getenv("ARMEYE_CLI"); env != nullptr && *env != '\0') return env;
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  for (const std::filesystem::path& p :
+       {self.parent_path() / "armeye", self.parent_path().parent_path() / "tools" / "armeye"}) {
+    if (std::filesystem::exists(p, ec)) return p.string();
+  }
+  return "armeye";
+}
+
 }  // namespace
 
 DaemonParts MakeParts(const DaemonConfig& config) {
   DaemonParts parts;
-  if (config.arm.driver == "mirror") {
-    parts.arm = std::make_unique<MirrorJointBus>(config.arm.joints, config.arm.initial_rad);
+  if (config.arm.driver == "ideal") {
+    parts.arm = std::make_unique<IdealJointBus>(config.arm.joints,
+                                                std::vector<JointLimits>(config.arm.joints.size()),
+                                                config.arm.initial_rad);
+  } else if (config.arm.driver == "buses") {
+    BusConfig buses = LoadBusConfig(config.config_path.string());
+    SimDrivesProcess::Options options;
+    options.armeye_path = FindArmeyeCli();
+    ArmBus arm;
+    if (Status s = StartArmBus(config.config_path.string(), &buses, options, &arm); !s) {
+      throw std::runtime_error("daemon.arm.driver buses: " + s.message());
+    }
+    parts.arm = std::make_unique<ConfiguredJointBus>(std::move(arm));
   } else if (config.arm.driver != "none") {
     throw std::runtime_error("daemon.arm.driver: '" + config.arm.driver + "' is not available");
   }

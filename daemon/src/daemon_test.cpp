@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "armeye/drivers/arm_ideal_bus.hpp"
 #include "daemon_test_scan.hpp"
 #include "dds_test_env.hpp"
 
@@ -33,9 +34,10 @@ DaemonConfig TestConfig(const fs::path& root) {
   c.control_rate_hz = 100;
   c.status_rate_hz = 5;
   c.joint_states_rate_hz = 50;
-  c.arm.driver = "mirror";
+  c.arm.driver = "ideal";
   c.arm.joints = {"j1", "j2", "j3", "j4", "j5"};
   c.acquisition.replay_scan = scan_dir;
+  c.processing = {"ground_truth", "ground_truth", "ground_truth"};
   return c;
 }
 
@@ -44,7 +46,7 @@ class RunningDaemon {
  public:
   explicit RunningDaemon(DaemonConfig config, DaemonParts parts)
       : domain_(testing::UseLoopbackDds()), daemon_node_(domain_), client_node_(domain_) {
-    MirrorJointBus* arm = dynamic_cast<MirrorJointBus*>(parts.arm.get());
+    IdealJointBus* arm = dynamic_cast<IdealJointBus*>(parts.arm.get());
     arm_ = arm;
     daemon_ = std::make_unique<Daemon>(std::move(config), std::move(parts), daemon_node_, nullptr);
     client_ = std::make_unique<ClientEndpoint>(client_node_);
@@ -96,7 +98,7 @@ class RunningDaemon {
   }
 
   Daemon& daemon() { return *daemon_; }
-  MirrorJointBus* arm() { return arm_; }
+  IdealJointBus* arm() { return arm_; }
   std::vector<ClientSample> samples;
 
  private:
@@ -104,7 +106,7 @@ class RunningDaemon {
   DdsNode daemon_node_, client_node_;
   std::unique_ptr<Daemon> daemon_;
   std::unique_ptr<ClientEndpoint> client_;
-  MirrorJointBus* arm_ = nullptr;
+  IdealJointBus* arm_ = nullptr;
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
@@ -146,7 +148,7 @@ TEST(DaemonConfig, ShippedDaemonYamlHasOnlyKnownWellTypedKeys) {
   const DaemonConfig c =
       LoadDaemonConfig(fs::path(ARMEYE_SOURCE_DIR) / "configs" / "daemon.yaml", &problems);
   EXPECT_TRUE(problems.empty()) << problems.front();
-  EXPECT_EQ(c.arm.driver, "mirror");
+  EXPECT_EQ(c.arm.driver, "ideal");
   EXPECT_EQ(c.arm.joints.size(), 5u);
   EXPECT_EQ(c.queue_capacity, 4);
 }
@@ -346,7 +348,7 @@ TEST(Daemon, ShutdownDuringAScanStopsItDisablesDrivesAndFinalizesQuickly) {
   const fs::path root = TempDir("shutdown");
   DaemonConfig config = TestConfig(root);
   DaemonParts parts = MakeParts(config);
-  MirrorJointBus* arm = dynamic_cast<MirrorJointBus*>(parts.arm.get());
+  IdealJointBus* arm = dynamic_cast<IdealJointBus*>(parts.arm.get());
   auto blocking = std::make_unique<BlockingAcquisition>();
   BlockingAcquisition* acq = blocking.get();
   parts.acquisition = std::move(blocking);

@@ -3,6 +3,7 @@
 // as their libraries land. `ground_truth` methods use the scan's recorded truth (the simulator's
 // depth, handle box and labels): they evaluate everything downstream with perfect inputs and
 // test the daemon's request-to-publication path.
+#include <algorithm>
 #include <chrono>
 #include <functional>
 #include <map>
@@ -16,6 +17,8 @@
 #include "armeye/io/image_io.hpp"
 #include "armeye/io/json.hpp"
 #include "armeye/io/ply.hpp"
+#include "armeye/perception/depth.hpp"
+#include "armeye/perception/handle.hpp"
 
 namespace armeye::daemon {
 namespace {
@@ -25,20 +28,50 @@ double Since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-/// Reference-view depth in metres (CV_32F, NaN unknown).
-using DepthMethod = std::function<Status(const Scan&, cv::Mat* depth_m)>;
-/// The handle box (base frame) from the scan and its reference depth; false `found` is an error.
-using HandleMethod = std::function<Status(const Scan&, const cv::Mat& depth_m, Detection*)>;
+/// Reference-view depth in metres (CV_32F, NaN unknown) and the camera it is on (the scan's, or
+/// its undistorted version).
+using DepthFn = std::function<Status(const Scan&, cv::Mat* depth_m, PinholeCamera* camera)>;
+/// The handle box (base frame) from the scan and the organized base-frame cloud of its depth.
+using HandleFn = std::function<Status(const Scan&, const cv::Mat& points_base_m, Detection*)>;
 /// A CV_16U label map of the reference view (0 background); for OBJECT_AT_PIXEL only the seeded
 /// object's label is non-zero.
-using ObjectMethod =
+using ObjectFn =
     std::function<Status(const Scan&, const cv::Mat& depth_m, const ScanRequest&, cv::Mat*)>;
 
-Status GroundTruthDepth(const Scan& scan, cv::Mat* depth_m) {
+Status GroundTruthDepth(const Scan& scan, cv::Mat* depth_m, PinholeCamera* camera) {
   if (scan.ref().gt_depth_m.empty()) {
     return Status::Error("depth: ground_truth needs the reference frame's gt_depth");
   }
   *depth_m = scan.ref().gt_depth_m.clone();
+  *camera = scan.camera;
+  return Status::Ok();
+}
+
+/// ReconstructDepth (thesis 2.2 / appendix D) with its default options for `method`.
+DepthFn Reconstruct(armeye::DepthMethod method) {
+  return [method](const Scan& scan, cv::Mat* depth_m, PinholeCamera* camera) {
+    DepthOptions options;
+    options.method = method;
+    try {
+      DepthResult r = ReconstructDepth(scan, options);
+      *depth_m = r.depth_m;
+      *camera = r.camera;
+      return Status::Ok();
+    } catch (const std::invalid_argument& e) {
+      return Status::Error(std::string("depth (") + ToString(method) + "): " + e.what());
+    }
+  };
+}
+
+/// FindHandle (thesis 2.3) with the thesis' parameters and the documented extensions.
+Status ThesisHandle(const Scan& scan, const cv::Mat& points_base_m, Detection* out) {
+  const HandleResult r = FindHandle(points_base_m, scan.ref().T_base_camera.translation());
+  if (!r.found()) {
+    return Status::Error(std::string("handle: ") + ToString(r.status) +
+                         (r.detail.empty() ? "" : ": " + r.detail));
+  }
+  out->box = r.box;
+  out->score = std::clamp(r.confidence.fill_fraction, 0.0, 1.0);
   return Status::Ok();
 }
 
@@ -67,16 +100,20 @@ Status GroundTruthObjects(const Scan& scan, const cv::Mat&, const ScanRequest& r
   return Status::Ok();
 }
 
-const std::map<std::string, DepthMethod>& DepthMethods() {
-  static const std::map<std::string, DepthMethod> m = {{"ground_truth", GroundTruthDepth}};
+const std::map<std::string, DepthFn>& DepthMethods() {
+  static const std::map<std::string, DepthFn> m = {
+      {"ground_truth", GroundTruthDepth},
+      {"fast", Reconstruct(armeye::DepthMethod::kFast)},
+      {"thesis", Reconstruct(armeye::DepthMethod::kThesis)}};
   return m;
 }
-const std::map<std::string, HandleMethod>& HandleMethods() {
-  static const std::map<std::string, HandleMethod> m = {{"ground_truth", GroundTruthHandle}};
+const std::map<std::string, HandleFn>& HandleMethods() {
+  static const std::map<std::string, HandleFn> m = {{"ground_truth", GroundTruthHandle},
+                                                    {"thesis", ThesisHandle}};
   return m;
 }
-const std::map<std::string, ObjectMethod>& ObjectMethods() {
-  static const std::map<std::string, ObjectMethod> m = {{"ground_truth", GroundTruthObjects}};
+const std::map<std::string, ObjectFn>& ObjectMethods() {
+  static const std::map<std::string, ObjectFn> m = {{"ground_truth", GroundTruthObjects}};
   return m;
 }
 
@@ -89,8 +126,7 @@ std::vector<std::string> Names(const M& m) {
 
 class StandardProcessing : public ProcessingStep {
  public:
-  StandardProcessing(DepthMethod depth, HandleMethod handle, ObjectMethod objects,
-                     std::string frame_id)
+  StandardProcessing(DepthFn depth, HandleFn handle, ObjectFn objects, std::string frame_id)
       : depth_(std::move(depth)),
         handle_(std::move(handle)),
         objects_(std::move(objects)),
@@ -112,13 +148,16 @@ class StandardProcessing : public ProcessingStep {
     std::filesystem::create_directories(out_dir);
     auto t0 = Clock::now();
     cv::Mat depth_m;
-    if (Status s = depth_(scan, &depth_m); !s) return s;
+    PinholeCamera camera;
+    if (Status s = depth_(scan, &depth_m, &camera); !s) return s;
     if (depth_m.type() != CV_32F || depth_m.size() != scan.camera.size()) {
       return Status::Error("depth: the method returned a map of the wrong size or type");
     }
     cv::Mat valid = (depth_m > 0.0f) & (depth_m < 1e30f);  // NaN compares false
     if (cv::countNonZero(valid) == 0) return Status::Error("depth: no valid pixels");
     WriteDepthPng(out_dir / "depth.png", depth_m, scan.depth_unit_m);
+    WriteImage(out_dir / "depth_color.png", ColorizeDepth(depth_m));
+    const cv::Mat points = DepthToPointsBase(depth_m, camera, scan.ref().T_base_camera);
     out->reconstruction_s = Since(t0);
     if (cancel) return Status::Error("cancelled after reconstruction");
 
@@ -126,7 +165,7 @@ class StandardProcessing : public ProcessingStep {
     const std::string prefix = request.request_id + "/";
     if (request.mode == static_cast<int>(ScanMode::kDoorHandle)) {
       Detection handle;
-      if (Status s = handle_(scan, depth_m, &handle); !s) return s;
+      if (Status s = handle_(scan, points, &handle); !s) return s;
       handle.id = prefix + "0";
       handle.class_id = "door_handle";
       out->handles.push_back(handle);
@@ -145,7 +184,6 @@ class StandardProcessing : public ProcessingStep {
       }
       WriteImage(out_dir / "labels.png", labels);
       cv::Mat object_mask = (labels > 0) & valid;
-      const cv::Mat points = DepthToPointsBase(depth_m, scan.camera, scan.ref().T_base_camera);
       out->objects_cloud =
           OrganizedToCloud(points, scan.ReferenceAppearance(), labels, object_mask);
       std::map<std::uint32_t, std::vector<Eigen::Vector3f>> by_label;
@@ -170,9 +208,9 @@ class StandardProcessing : public ProcessingStep {
     return Status::Ok();
   }
 
-  DepthMethod depth_;
-  HandleMethod handle_;
-  ObjectMethod objects_;
+  DepthFn depth_;
+  HandleFn handle_;
+  ObjectFn objects_;
   std::string frame_id_;
 };
 

@@ -10,9 +10,9 @@
 //     control_rate_hz: 50           # control loop: joint readings, watchdog, requests
 //     status_rate_hz: 2             # rt/armeye/status (also published on every change)
 //     scan_budget: {max_scans: 50, max_megabytes: 2048}   # older scans are pruned
-//     arm: {driver: none | mirror, joints: [j1, ...], initial_rad: [...]}
+//     arm: {driver: none | ideal | buses, joints: [j1, ...], initial_rad: [...]}
 //     acquisition: {source: replay, replay_scan: <armeye-scan/1 folder>}
-//     processing: {depth: ground_truth, handle: ground_truth, objects: ground_truth}
+//     processing: {depth: fast, handle: thesis, objects: ground_truth}
 //   dds:
 //     domain_id: 0                  # default: $ROS_DOMAIN_ID, else 0
 //     frame_id: base_link           # header.frame_id of everything 3-D
@@ -41,9 +41,9 @@ struct AcquisitionConfig {
 };
 
 struct ProcessingConfig {
-  std::string depth = "ground_truth";
-  std::string handle = "ground_truth";
-  std::string objects = "ground_truth";
+  std::string depth = "fast";            ///< fast | thesis | ground_truth
+  std::string handle = "thesis";         ///< thesis | ground_truth
+  std::string objects = "ground_truth";  ///< ground_truth (until segmentation lands)
 };
 
 struct DaemonConfig {

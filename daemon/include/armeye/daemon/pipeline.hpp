@@ -15,7 +15,6 @@
 #include <atomic>
 #include <filesystem>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <vector>
 
@@ -92,34 +91,5 @@ std::unique_ptr<AcquisitionStep> MakeAcquisition(const AcquisitionConfig& config
 /// A tight oriented box of points by principal components (rows of axes = principal directions,
 /// largest first, right-handed); the box of an empty set is empty at the origin.
 OrientedBox PrincipalBox(const std::vector<Eigen::Vector3f>& points_m);
-
-/// An ideal simulated joint set (ros2_control's mock_components::GenericSystem): commands are
-/// mirrored to the measured positions, velocity is the change per Read. Faults can be injected
-/// (InjectFault) and are cleared by ResetFaults. Thread-safe.
-class MirrorJointBus : public JointBus {
- public:
-  MirrorJointBus(std::vector<std::string> names, std::vector<double> initial_rad);
-  std::size_t size() const override { return names_.size(); }
-  const std::vector<std::string>& names() const override { return names_; }
-  Status Open() override;
-  Status Enable() override;
-  Status Disable() override;
-  Status ResetFaults() override;
-  Status Read(std::vector<JointState>* states) override;
-  Status Write(const std::vector<double>& target_position_rad) override;
-  void Close() override;
-  /// The joint reports `text` as its fault from the next Read on, and drops out of enabled.
-  void InjectFault(std::size_t joint, std::string text);
-
- private:
-  mutable std::mutex mutex_;
-  std::vector<std::string> names_;
-  std::vector<double> position_rad_;
-  std::vector<double> last_rad_;
-  std::vector<std::string> fault_;
-  std::int64_t last_read_ns_ = 0;
-  bool open_ = false;
-  bool enabled_ = false;
-};
 
 }  // namespace armeye::daemon
