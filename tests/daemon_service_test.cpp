@@ -84,17 +84,23 @@ class Child {
 
 struct Output {
   int exit_code = -1;
-  std::string out;
+  std::string out;  ///< stdout, then stderr after a line "--- stderr" when there was any
 };
 
 Output RunCli(const std::string& args) {
-  const std::string cmd = std::string(ARMEYE_CLI) + " " + args + " 2>/dev/null";
+  const std::string err =
+      (fs::temp_directory_path() / ("armeye_cli_stderr_" + std::to_string(getpid()))).string();
+  const std::string cmd = std::string(ARMEYE_CLI) + " " + args + " 2>" + err;
   std::FILE* p = popen(cmd.c_str(), "r");
   Output o;
   std::array<char, 4096> buf;
   while (std::fgets(buf.data(), buf.size(), p)) o.out += buf.data();
   const int status = pclose(p);
   o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  if (o.exit_code == 1) {
+    std::ifstream e(err);
+    o.out += "--- stderr\n" + std::string((std::istreambuf_iterator<char>(e)), {});
+  }
   return o;
 }
 
@@ -169,13 +175,13 @@ TEST(DaemonService, ServesRequestsFromTheCliOverDdsAndExitsCleanlyOnSigterm) {
   EXPECT_EQ(o["objects"][1]["points"], 100);
 
   const Output bad = RunCli("request mode 9 --json --timeout 20");
-  EXPECT_EQ(bad.exit_code, 3);
+  ASSERT_EQ(bad.exit_code, 3) << bad.out;
   const nlohmann::json b = nlohmann::json::parse(bad.out);
   EXPECT_EQ(b["status"], "REJECTED");
   EXPECT_NE(b["message"].get<std::string>().find("mode 9 is not"), std::string::npos);
 
   const Output outside = RunCli("request pixel 64 0 --json --timeout 20");
-  EXPECT_EQ(outside.exit_code, 3);
+  ASSERT_EQ(outside.exit_code, 3) << outside.out;
   EXPECT_EQ(nlohmann::json::parse(outside.out)["status"], "REJECTED");
 
   const Output status = RunCli("listen status --count 1 --json --duration 10");

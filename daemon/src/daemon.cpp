@@ -379,7 +379,9 @@ ScanResult Daemon::RunJob(const Job& job) {
     return finish(ResultStatus::kRejected, error);
   }
   ProcessingOutput out;
-  const Status processed = parts_.processing->Process(scan, r, dir / "results", job_cancel_, &out);
+  // A joint fault stops motion, not the processing of a scan already taken: only a shutdown
+  // cancels it.
+  const Status processed = parts_.processing->Process(scan, r, dir / "results", shutdown_, &out);
   result.timings.reconstruction_s = out.reconstruction_s;
   result.timings.processing_s = out.processing_s;
   if (!processed) return finish(ResultStatus::kFailed, processed.message());
@@ -466,6 +468,7 @@ bool Daemon::Shutdown(double grace_s) {
   if (state() == LifecycleState::kFinalized) return true;
   if (notifier_) notifier_->Stopping("stopping: motion stopped, drives disabled");
   job_cancel_ = true;
+  shutdown_ = true;
   if (parts_.arm) {
     std::lock_guard<std::mutex> lock(arm_mutex_);
     parts_.arm->Disable();

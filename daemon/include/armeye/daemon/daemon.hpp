@@ -103,7 +103,8 @@ class Daemon {
   std::uint64_t version_ = 0;  // bumped on every change worth publishing
 
   std::mutex arm_mutex_;  // JointBus is not thread-safe: the control loop and faults share it
-  std::atomic<bool> job_cancel_{false};
+  std::atomic<bool> job_cancel_{false};  // stops the running acquisition (fault, shutdown)
+  std::atomic<bool> shutdown_{false};    // stops processing too
   std::thread worker_;
 
   std::uint64_t published_version_ = ~0ull;
