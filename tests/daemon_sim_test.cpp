@@ -135,13 +135,16 @@ TEST(DaemonSim, DoorRequestOnTheSimulatedRobotFindsTheHandleAndADriveFaultIsPubl
   std::stringstream text;
   text << sim.rdbuf();
   std::string robot = text.str();
-  auto widen = [&](const std::string& from, const std::string& to) {
-    const auto at = robot.find(from);
-    ASSERT_NE(at, std::string::npos) << from;
-    robot.replace(at, from.size(), to);
+  // Sets the value of the first "<key>: <number>" line (sim.yaml's own values may change).
+  auto widen = [&](const std::string& key, const std::string& value) {
+    const auto at = robot.find("\n  " + key + ":");
+    ASSERT_NE(at, std::string::npos) << key;
+    const auto begin = at + key.size() + 4;
+    const auto end = robot.find_first_of(" \n#", begin + 1);
+    robot.replace(begin, end - begin, " " + value);
   };
-  widen("timeout_ms: 3\n", "timeout_ms: 100\n");
-  widen("heartbeat_timeout_ms: 200", "heartbeat_timeout_ms: 1000");
+  widen("timeout_ms", "100");  // modbus.timeout_ms
+  widen("heartbeat_timeout_ms", "1000");
   std::stringstream config;
   config << robot
          << "\ndaemon:\n"
