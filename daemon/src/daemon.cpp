@@ -302,19 +302,7 @@ void Daemon::WorkerLoop() {
       ++version_;
     }
     job_cancel_ = false;
-    const ScanResult result = RunJob(job);
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      report_.busy = false;
-      report_.current_request_id.clear();
-      report_.last = result.timings;
-      if (result.status == ResultStatus::kOk) {
-        ++report_.requests_succeeded;
-      } else {
-        ++report_.requests_failed;
-      }
-      ++version_;
-    }
+    RunJob(job);  // counts its outcome before publishing the result (see finish)
   }
   std::lock_guard<std::mutex> lock(mutex_);
   worker_done_ = true;
@@ -345,6 +333,20 @@ ScanResult Daemon::RunJob(const Job& job) {
       const int pruned = store_.Prune(result.scan_path);
       std::lock_guard<std::mutex> lock(mutex_);
       report_.scans_pruned += static_cast<std::uint32_t>(pruned);
+    }
+    {
+      // The outcome is counted before the result goes out, so a client that has the result
+      // also sees it in the status counters.
+      std::lock_guard<std::mutex> lock(mutex_);
+      report_.busy = false;
+      report_.current_request_id.clear();
+      report_.last = result.timings;
+      if (result.status == ResultStatus::kOk) {
+        ++report_.requests_succeeded;
+      } else {
+        ++report_.requests_failed;
+      }
+      ++version_;
     }
     if (Status s = dds_.PublishResult(result); !s) Log(LogLevel::kWarning, s.message(), fields);
     Log(status == ResultStatus::kOk ? LogLevel::kInfo : LogLevel::kWarning,

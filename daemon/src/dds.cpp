@@ -282,7 +282,13 @@ bool ClientEndpoint::WaitForDaemon(double timeout_s) {
       dds_get_subscription_matched_status(r->get(), &sub);
       ok = ok && sub.current_count > 0;
     }
-    if (ok) return true;
+    if (ok) {
+      // Discovery is asymmetric: our side has matched the daemon's endpoints, but the daemon
+      // may not yet know our request writer, and a sample from an unknown writer is dropped.
+      // Give the remote side the same moment before the first write.
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      return true;
+    }
     if (std::chrono::steady_clock::now() > deadline) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
