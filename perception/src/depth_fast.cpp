@@ -87,7 +87,9 @@ std::vector<ViewGeometry> Geometry(const PreparedScan& p, const Level& level,
     ViewGeometry v;
     v.M = (K * T_j_ref.linear() * K.inverse()).cast<float>();
     v.b = (K * T_j_ref.translation()).cast<float>();
-    v.census = &level.census[static_cast<std::size_t>(j)];
+    // The sub-pixel stage builds geometry for a level without census images: no pointer then.
+    const auto jj = static_cast<std::size_t>(j);
+    v.census = jj < level.census.size() ? &level.census[jj] : nullptr;
     g.push_back(v);
   }
   return g;
