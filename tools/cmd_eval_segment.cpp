@@ -18,6 +18,7 @@
 #include "armeye/perception/segment.hpp"
 #include "armeye/perception/segment_eval.hpp"
 #include "command.hpp"
+#include "segment_params_file.hpp"
 
 namespace armeye::cli {
 namespace {
@@ -61,31 +62,6 @@ nlohmann::json ScoreJson(const SegmentationScore& s) {
           {"mean_f1", s.mean_f1},
           {"mean_boundary_px", s.mean_boundary_px},
           {"mean_max_boundary_px", s.mean_max_boundary_px}};
-}
-
-SegmentParams ReadParamsFile(const std::string& path) {
-  SegmentParams p;
-  if (path.empty()) return p;
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": cannot read parameters: " + e.what());
-  }
-  if (!root.IsMap()) throw std::runtime_error(path + ": expected a map of parameter: value");
-  for (const auto& kv : root) {
-    std::string error;
-    double v = 0;
-    try {
-      v = kv.second.as<double>();
-    } catch (const std::exception&) {
-      throw std::runtime_error(path + ": " + kv.first.as<std::string>() + ": not a number");
-    }
-    if (!SetSegmentParam(&p, kv.first.as<std::string>(), v, &error)) {
-      throw std::runtime_error(path + ": " + error);
-    }
-  }
-  return p;
 }
 
 // Per-sample statistics for the tables: mean and standard deviation.
@@ -188,7 +164,7 @@ std::vector<fs::path> SuiteScans(const std::string& dir, const std::string& spli
 }
 
 int RunSuite(const EvalSegmentOptions& opt) {
-  const SegmentParams params = ReadParamsFile(opt.params);
+  const SegmentParams params = ReadSegmentParamsFile(opt.params);
   MethodStats ours, grab;
   nlohmann::json per_scan = nlohmann::json::array();
   for (const fs::path& dir : SuiteScans(opt.suite, opt.split)) {

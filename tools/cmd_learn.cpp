@@ -15,6 +15,7 @@
 #include "armeye/perception/segment.hpp"
 #include "armeye/perception/segment_learn.hpp"
 #include "command.hpp"
+#include "segment_params_file.hpp"
 
 namespace armeye::cli {
 namespace {
@@ -33,31 +34,6 @@ struct LearnCliOptions {
   double margin = LearnOptions{}.margin_fraction;
   bool json = false;
 };
-
-SegmentParams LoadParams(const std::string& path) {
-  SegmentParams p;
-  if (path.empty()) return p;
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": cannot read parameters: " + e.what());
-  }
-  if (!root.IsMap()) throw std::runtime_error(path + ": expected a map of parameter: value");
-  for (const auto& kv : root) {
-    std::string error;
-    double v = 0;
-    try {
-      v = kv.second.as<double>();
-    } catch (const std::exception&) {
-      throw std::runtime_error(path + ": " + kv.first.as<std::string>() + ": not a number");
-    }
-    if (!SetSegmentParam(&p, kv.first.as<std::string>(), v, &error)) {
-      throw std::runtime_error(path + ": " + error);
-    }
-  }
-  return p;
-}
 
 void SetupLearn(CLI::App& app, Run& run) {
   auto opt = std::make_shared<LearnCliOptions>();
@@ -80,7 +56,7 @@ void SetupLearn(CLI::App& app, Run& run) {
       "Example: armeye learn --scans /tmp/tabletop --out configs/segment_params.yaml\n"
       "The split is by position in name order, the same as armeye eval segment --suite --split.");
   run = [opt] {
-    SegmentParams params = LoadParams(opt->params);
+    SegmentParams params = ReadSegmentParamsFile(opt->params);
     std::vector<fs::path> all;
     for (const auto& e : fs::directory_iterator(opt->scans)) {
       if (e.is_directory() && fs::exists(e.path() / "scan.yaml")) all.push_back(e.path());

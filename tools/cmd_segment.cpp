@@ -15,6 +15,7 @@
 #include "armeye/perception/depth.hpp"
 #include "armeye/perception/segment.hpp"
 #include "command.hpp"
+#include "segment_params_file.hpp"
 
 namespace armeye::cli {
 namespace {
@@ -32,32 +33,6 @@ struct SegmentCliOptions {
   std::string camera;
   bool json = false;
 };
-
-SegmentParams ReadParams(const std::string& path) {
-  SegmentParams p;
-  if (path.empty()) return p;
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": cannot read parameters: " + e.what());
-  }
-  if (!root.IsMap()) throw std::runtime_error(path + ": expected a map of parameter: value");
-  for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
-    double v = 0;
-    try {
-      v = kv.second.as<double>();
-    } catch (const std::exception&) {
-      throw std::runtime_error(path + ": " + key + ": not a number");
-    }
-    std::string error;
-    if (!SetSegmentParam(&p, key, v, &error)) throw std::runtime_error(path + ": " + error);
-  }
-  std::string error;
-  if (!p.IsValid(&error)) throw std::runtime_error(path + ": " + error);
-  return p;
-}
 
 PinholeCamera ReadCameraYaml(const std::string& path) {
   YAML::Node n;
@@ -172,7 +147,7 @@ void SetupSegment(CLI::App& app, Run& run) {
       "../shared/data/uois-tabletop-rgbd/depth_0000.png --camera "
       "../shared/data/uois-tabletop-rgbd/camera.yaml --out /tmp/uois0");
   run = [opt] {
-    const SegmentParams params = ReadParams(opt->params);
+    const SegmentParams params = ReadSegmentParamsFile(opt->params);
     SegmentInput in;
     std::string source, depth_source, name;
     if (!opt->rgb.empty()) {
