@@ -73,6 +73,11 @@ Status Robot::Start() {
   if (Status st = control_->Start(); !st) return fail("", st);
   started_ = true;  // from here Stop() undoes everything
 
+  if (Status st = OpenCamera(); !st) return fail("", st);
+  return Status::Ok();
+}
+
+Status Robot::OpenCamera() {
   try {
     if (config_.camera_type == RobotConfig::CameraType::kV4l2) {
       camera_ = MakeV4l2Camera(config_.v4l2);
@@ -98,10 +103,29 @@ Status Robot::Start() {
       camera_ = MakeSimCamera(*scene_, std::move(pose), o);
     }
   } catch (const std::exception& e) {
-    return fail(std::string("camera: ") + e.what(), Status());
+    camera_.reset();
+    return Status::Error(std::string("camera: ") + e.what());
   }
-  if (Status st = camera_->Open(); !st) return fail("", st);
+  if (Status st = camera_->Open(); !st) {
+    camera_.reset();
+    return st;
+  }
   return Status::Ok();
+}
+
+Status Robot::SetScene(sim::Scene scene, const std::optional<Eigen::Isometry3d>& T_base_scene) {
+  if (config_.camera_type != RobotConfig::CameraType::kSim) {
+    return Status::Error("camera: a scene can only be set for the simulated camera");
+  }
+  std::string error;
+  if (!scene.IsValid(&error)) return Status::Error("scene '" + scene.name + "': " + error);
+  scene_ = std::move(scene);
+  T_base_scene_ =
+      T_base_scene ? *T_base_scene : AlignSceneReference(*scene_, config_.target.T_base_camera);
+  if (!started_) return Status::Ok();
+  if (camera_) camera_->Close();
+  camera_.reset();
+  return OpenCamera();
 }
 
 void Robot::Stop() {

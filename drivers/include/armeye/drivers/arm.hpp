@@ -101,6 +101,14 @@ class Robot {
   void Stop();
   bool started() const { return started_; }
 
+  /// Simulation only: renders `scene` from now on, placed at T_base_scene (nullopt: aligned to
+  /// the configured target, as simulation.scene_placement align_reference). When started, the
+  /// camera is reopened on the new scene. Error for a V4L2 camera or an invalid scene (the
+  /// previous scene stays). Not while Scan runs (same thread as Scan).
+  Status SetScene(sim::Scene scene, const std::optional<Eigen::Isometry3d>& T_base_scene);
+  /// The scene the simulated camera renders (null for a V4L2 camera).
+  const sim::Scene* scene() const { return scene_ ? &*scene_ : nullptr; }
+
   /// The plan of the configuration (target, line options).
   ScanPlan Plan() const;
   /// Runs Plan() (or `plan`) with the configured scanner options. Requires Start().
@@ -118,7 +126,8 @@ class Robot {
   const Eigen::Isometry3d& T_base_scene() const { return T_base_scene_; }
 
  private:
-  struct BusHandle;  // joints and, in simulation, the drives process
+  Status OpenCamera();  // creates and opens camera_ (control_ running)
+  struct BusHandle;     // joints and, in simulation, the drives process
   RobotConfig config_;
   std::unique_ptr<BusHandle> bus_;
   JointBus* joints_ = nullptr;
