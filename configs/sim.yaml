@@ -98,3 +98,29 @@ simulation:
   scene_placement: align_reference      # the scene's reference view lands on scanner.target
   camera: {fps: 15, sensor_noise: true, projector: true, threads: 1}   # leave a core to the drives
   ideal_joints: false                   # true: in-process ideal drives instead of the above
+
+# armeyed on this robot (docs/daemon.md), over loopback DDS:
+#   CYCLONEDDS_URI=file://$PWD/configs/cyclonedds-loopback.xml armeyed --config configs/sim.yaml \
+#     --state-dir /tmp/armeyed
+# Each request mode has its own view of the simulated world: a door for DOOR_HANDLE, a table for
+# OBJECTS and OBJECT_AT_PIXEL. The 5-axis arm holds a camera pitched down only when it looks along
+# its own radius, so the table view scans along that direction.
+daemon:
+  state_dir: /var/lib/armeyed      # --state-dir and systemd's $STATE_DIRECTORY take precedence
+  arm: {driver: robot}             # the joints above, owned by the robot that scans
+  acquisition:
+    source: robot
+    views:
+      door_handle: {scene: scenes/door/wood-lever.yaml}
+      objects:
+        scene: scenes/tabletop/clutter-1.yaml
+        target: {position_m: [0.38, 0.0, 0.25], look_at_m: [0.928, 0.0, 0.006]}   # 24 deg down
+        direction_base: [1, 0, 0]
+        scene_placement: {position_m: [0.648, 0.0, -0.886], yaw_deg: 0}   # objects ~0.95 m away
+  processing:
+    depth: fast
+    handle: thesis
+    objects: ch3
+    segment_params: segment_params.yaml
+dds:
+  frame_id: base_link

@@ -1,106 +1,34 @@
 // armeyed as a process: start-up validation, requests over loopback DDS from `armeye request`,
 // `armeye listen`, and SIGTERM. Every child process is killed when a test ends.
 #include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <array>
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <random>
 #include <string>
-#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "../daemon/src/daemon_test_scan.hpp"
+#include "cli_runner.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-
-/// Loopback DDS and a random domain for this test process and its children.
-int UseLoopbackDds() {
-  static const int domain = [] {
-    setenv(
-        "CYCLONEDDS_URI",
-        (std::string("file://") + ARMEYE_SOURCE_DIR + "/configs/cyclonedds-loopback.xml").c_str(),
-        1);
-    std::random_device rd;
-    const int d = 1 + static_cast<int>(rd() % 100);
-    setenv("ROS_DOMAIN_ID", std::to_string(d).c_str(), 1);
-    return d;
-  }();
-  return domain;
-}
-
-/// A child process, SIGKILLed on destruction unless it was waited for.
-class Child {
- public:
-  Child(const std::vector<std::string>& argv, const fs::path& log) {
-    pid_ = fork();
-    if (pid_ == 0) {
-      std::FILE* f = std::fopen(log.c_str(), "w");
-      if (f) {
-        dup2(fileno(f), 1);
-        dup2(fileno(f), 2);
-      }
-      std::vector<char*> args;
-      for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-      args.push_back(nullptr);
-      execv(args[0], args.data());
-      _exit(127);
-    }
-  }
-  ~Child() {
-    if (pid_ > 0) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
-  /// Sends `sig` and waits up to timeout_s; returns the exit status, or -1 on timeout.
-  int SignalAndWait(int sig, double timeout_s, double* seconds) {
-    kill(pid_, sig);
-    const auto t0 = Clock::now();
-    while (std::chrono::duration<double>(Clock::now() - t0).count() < timeout_s) {
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        *seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    return -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-};
+using armeye::testing::Child;
+using armeye::testing::UseLoopbackDds;
 
 struct Output {
   int exit_code = -1;
-  std::string out;  ///< stdout, then stderr after a line "--- stderr" when there was any
+  std::string out;  ///< stdout, then stderr after a line "--- stderr" when it failed (exit 1)
 };
 
 Output RunCli(const std::string& args) {
-  const std::string err =
-      (fs::temp_directory_path() / ("armeye_cli_stderr_" + std::to_string(getpid()))).string();
-  const std::string cmd = std::string(ARMEYE_CLI) + " " + args + " 2>" + err;
-  std::FILE* p = popen(cmd.c_str(), "r");
-  Output o;
-  std::array<char, 4096> buf;
-  while (std::fgets(buf.data(), buf.size(), p)) o.out += buf.data();
-  const int status = pclose(p);
-  o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  if (o.exit_code == 1) {
-    std::ifstream e(err);
-    o.out += "--- stderr\n" + std::string((std::istreambuf_iterator<char>(e)), {});
-  }
+  const armeye::testing::CliResult r = armeye::testing::RunCli(args);
+  Output o{r.exit_code, r.out};
+  if (o.exit_code == 1) o.out += "--- stderr\n" + r.err;
   return o;
 }
 
@@ -201,8 +129,7 @@ TEST(DaemonService, ServesRequestsFromTheCliOverDdsAndExitsCleanlyOnSigterm) {
   double seconds = 0;
   EXPECT_EQ(daemon.SignalAndWait(SIGTERM, 2.0, &seconds), 0);
   EXPECT_LT(seconds, 2.0);
-  std::ifstream log(root / "armeyed.log");
-  const std::string text((std::istreambuf_iterator<char>(log)), {});
+  const std::string text = armeye::testing::ReadText(root / "armeyed.log");
   EXPECT_NE(text.find("state finalized"), std::string::npos) << text;
 }
 

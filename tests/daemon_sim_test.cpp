@@ -1,19 +1,20 @@
-// End to end on the simulated robot: armeyed with the simulated drives of configs/sim.yaml
-// (spawned, real CANopen and Modbus on the wire), re-processing a rendered door scan with the
-// default depth and handle methods, over loopback DDS. A door request gives the handle within
-// 10 mm of the truth; the joint states come from the drives; killing the drives faults the daemon
-// and the fault is published; SIGTERM ends it cleanly. Bounded in time; every child is killed.
+// End to end on the simulated robot, as shipped: armeyed with configs/sim.yaml (the robot's
+// simulated CANopen and Modbus drives spawned as a process, the simulated camera rendering the
+// request mode's scene at the pose the encoders report, acquisition source robot) over loopback
+// DDS, driven by `armeye request` and watched by `armeye listen`:
+// - a door request gives the handle box within 10 mm of the simulator's truth;
+// - an objects request on the tabletop gives a cloud (received over DDS) whose labels agree with
+//   the truth on >= 90 % of the true object points (ground-truth depth for the objects: this
+//   tests the daemon's segmentation path, not the depth method; docs/daemon.md has both);
+// - malformed requests get their error and the daemon keeps serving;
+// - killing the drives mid-scan publishes the fault, aborts the request and keeps the
+//   incomplete scan readable; RECOVER restarts the robot.
+// Each test starts its own daemon, is bounded in time and kills every process it started.
 #include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <array>
 #include <chrono>
-#include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <random>
-#include <sstream>
+#include <map>
 #include <string>
 #include <thread>
 
@@ -21,180 +22,268 @@
 #include <nlohmann/json.hpp>
 
 #include "armeye/io/json.hpp"
+#include "armeye/io/ply.hpp"
+#include "armeye/io/scan_io.hpp"
+#include "cli_runner.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using armeye::testing::Child;
 using Clock = std::chrono::steady_clock;
 
-void UseLoopbackDds() {
-  setenv("CYCLONEDDS_URI",
-         (std::string("file://") + ARMEYE_SOURCE_DIR + "/configs/cyclonedds-loopback.xml").c_str(),
-         1);
-  std::random_device rd;
-  setenv("ROS_DOMAIN_ID", std::to_string(1 + rd() % 100).c_str(), 1);
-  setenv("ARMEYE_CLI", ARMEYE_CLI, 1);
+fs::path TempDir(const std::string& name) {
+  const fs::path d =
+      fs::temp_directory_path() / ("armeye_daemon_sim_" + name + "_" + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
 }
 
-struct Output {
+/// Replaces every occurrence of `from` in *text; fails the test when there is none.
+void ReplaceAll(std::string* text, const std::string& from, const std::string& to) {
+  std::size_t at = text->find(from);
+  ASSERT_NE(at, std::string::npos) << "configs/sim.yaml has no '" << from << "'";
+  for (; at != std::string::npos; at = text->find(from, at + to.size())) {
+    text->replace(at, from.size(), to);
+  }
+}
+
+/// Sets the value of the first "  <key>: <number>" line.
+void SetNumber(std::string* text, const std::string& key, const std::string& value) {
+  const auto at = text->find("\n  " + key + ":");
+  ASSERT_NE(at, std::string::npos) << key;
+  const auto begin = at + key.size() + 4;
+  const auto end = text->find_first_of(" \n#", begin + 1);
+  text->replace(begin, end - begin, " " + value);
+}
+
+/// configs/sim.yaml as shipped, written into `root` with its relative paths made absolute, the
+/// state directory in `root`, and (for a shared 2-core CI host) the bus timeouts widened: a 20 ms
+/// Modbus timeout faults the arm when the reconstruction and other jobs starve the drives, which
+/// the daemon reports correctly, but these tests are about the request path.
+fs::path WriteSimConfig(const fs::path& root, bool gt_depth_for_objects) {
+  const fs::path configs = fs::path(ARMEYE_SOURCE_DIR) / "configs";
+  std::string text = armeye::testing::ReadText(configs / "sim.yaml");
+  ReplaceAll(&text, "scene: scenes/", "scene: " + (configs / "scenes").string() + "/");
+  ReplaceAll(&text, "segment_params: segment_params.yaml",
+             "segment_params: " + (configs / "segment_params.yaml").string());
+  ReplaceAll(&text, "state_dir: /var/lib/armeyed", "state_dir: " + (root / "state").string());
+  if (gt_depth_for_objects) {
+    ReplaceAll(&text, "    objects: ch3\n", "    objects: ch3\n    objects_depth: ground_truth\n");
+  }
+  SetNumber(&text, "timeout_ms", "100");  // modbus.timeout_ms
+  SetNumber(&text, "heartbeat_timeout_ms", "1000");
+  const fs::path cfg = root / "sim.yaml";
+  std::ofstream(cfg) << text;
+  return cfg;
+}
+
+struct Reply {
   int exit_code = -1;
-  std::string out;  ///< stdout, then stderr after a line "--- stderr" when there was any
+  nlohmann::json json;
+  std::string text;
 };
 
-Output RunShell(const std::string& cmd) {
-  const std::string err =
-      (fs::temp_directory_path() / ("armeye_cli_stderr_" + std::to_string(getpid()))).string();
-  std::FILE* p = popen((cmd + " 2>" + err).c_str(), "r");
-  Output o;
-  std::array<char, 4096> buf;
-  while (std::fgets(buf.data(), buf.size(), p)) o.out += buf.data();
-  const int status = pclose(p);
-  o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  if (o.exit_code == 1) {
-    std::ifstream e(err);
-    o.out += "--- stderr\n" + std::string((std::istreambuf_iterator<char>(e)), {});
-  }
-  return o;
+Reply Request(const std::string& args) {
+  const armeye::testing::CliResult r = armeye::testing::RunCli("request " + args + " --json");
+  Reply reply{r.exit_code, nullptr, r.out + r.err};
+  if (r.exit_code == 0 || r.exit_code == 3) reply.json = nlohmann::json::parse(r.out);
+  return reply;
 }
 
-/// Direct children of `parent` (from /proc/<pid>/stat).
-std::vector<pid_t> Children(pid_t parent) {
-  std::vector<pid_t> kids;
-  for (const auto& e : fs::directory_iterator("/proc")) {
-    const std::string name = e.path().filename().string();
-    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    std::ifstream stat(e.path() / "stat");
-    std::string line;
-    std::getline(stat, line);
-    const auto close = line.rfind(')');
-    if (close == std::string::npos) continue;
-    std::istringstream rest(line.substr(close + 2));
-    char state;
-    pid_t ppid = 0;
-    rest >> state >> ppid;
-    if (ppid == parent) kids.push_back(static_cast<pid_t>(std::stoi(name)));
-  }
-  return kids;
+/// The latest rt/armeye/status (transient-local: the last one published), or null.
+nlohmann::json LatestStatus() {
+  const armeye::testing::CliResult r =
+      armeye::testing::RunCli("listen status --count 1 --duration 5 --json");
+  if (r.exit_code != 0) return nullptr;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  return j["samples"].empty() ? nlohmann::json() : j["samples"][0]["data"];
 }
 
-class Daemon {
- public:
-  Daemon(const fs::path& config, const fs::path& log) {
-    pid_ = fork();
-    if (pid_ == 0) {
-      std::FILE* f = std::fopen(log.c_str(), "w");
-      dup2(fileno(f), 1);
-      dup2(fileno(f), 2);
-      execl(ARMEYED, ARMEYED, "--config", config.c_str(), nullptr);
-      _exit(127);
-    }
-  }
-  ~Daemon() {
-    if (pid_ <= 0) return;
-    for (pid_t c : Children(pid_)) kill(c, SIGKILL);
-    kill(pid_, SIGKILL);
-    waitpid(pid_, nullptr, 0);
-  }
-  pid_t pid() const { return pid_; }
-  int Terminate(double timeout_s, double* seconds) {
-    kill(pid_, SIGTERM);
-    const auto t0 = Clock::now();
-    while (std::chrono::duration<double>(Clock::now() - t0).count() < timeout_s) {
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        *seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    return -1;
-  }
+TEST(DaemonSim, DoorRequestOnTheSimulatedRobotGivesTheHandleWithin10mmAndMalformedOnesTheirError) {
+  armeye::testing::UseLoopbackDds();
+  setenv("ARMEYE_CLI", ARMEYE_CLI, 1);
+  const fs::path root = TempDir("door");
+  Child daemon({ARMEYED, "--config", WriteSimConfig(root, false).string()}, root / "armeyed.log");
 
- private:
-  pid_t pid_ = -1;
-};
-
-TEST(DaemonSim, DoorRequestOnTheSimulatedRobotFindsTheHandleAndADriveFaultIsPublished) {
-  UseLoopbackDds();
-  const fs::path root =
-      fs::temp_directory_path() / ("armeye_daemon_sim_" + std::to_string(getpid()));
-  fs::remove_all(root);
-  fs::create_directories(root);
-  const std::string cli = ARMEYE_CLI;
-  const fs::path scene = fs::path(ARMEYE_SOURCE_DIR) / "configs/scenes/door/wood-lever.yaml";
-  ASSERT_EQ(RunShell(cli + " sim render " + scene.string() + " --out " + (root / "door").string())
-                .exit_code,
-            0);
-
-  // configs/sim.yaml (the robot and its simulated drives) plus armeyed's sections. The bus
-  // timeouts are widened: CI shares two cores between the drives, the daemon's reconstruction and
-  // other jobs, and a 3 ms Modbus timeout then faults the arm (which the daemon reports
-  // correctly, but this test is about the request path).
-  std::ifstream sim(fs::path(ARMEYE_SOURCE_DIR) / "configs/sim.yaml");
-  std::stringstream text;
-  text << sim.rdbuf();
-  std::string robot = text.str();
-  // Sets the value of the first "<key>: <number>" line (sim.yaml's own values may change).
-  auto widen = [&](const std::string& key, const std::string& value) {
-    const auto at = robot.find("\n  " + key + ":");
-    ASSERT_NE(at, std::string::npos) << key;
-    const auto begin = at + key.size() + 4;
-    const auto end = robot.find_first_of(" \n#", begin + 1);
-    robot.replace(begin, end - begin, " " + value);
-  };
-  widen("timeout_ms", "100");  // modbus.timeout_ms
-  widen("heartbeat_timeout_ms", "1000");
-  std::stringstream config;
-  config << robot
-         << "\ndaemon:\n"
-            "  state_dir: state\n"
-            "  arm: {driver: buses}\n"
-            "  acquisition: {source: replay, replay_scan: door}\n"
-            "  processing: {depth: fast, handle: thesis}\n";
-  std::ofstream(root / "robot.yaml") << config.str();
-
-  Daemon daemon(root / "robot.yaml", root / "armeyed.log");
-  const Output door = RunShell(cli + " request door --json --timeout 60 --id door-1");
-  ASSERT_EQ(door.exit_code, 0) << door.out;
-  const nlohmann::json j = nlohmann::json::parse(door.out);
-  ASSERT_EQ(j["handles"].size(), 1u) << door.out;
-  const armeye::HandleTruth truth = armeye::ReadHandleJson(root / "door/gt/handle.json");
+  const auto t0 = Clock::now();
+  const Reply door = Request("door --timeout 45 --id door-1");
+  const double door_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  ASSERT_EQ(door.exit_code, 0) << door.text << armeye::testing::ReadText(root / "armeyed.log");
+  ASSERT_EQ(door.json["handles"].size(), 1u) << door.text;
+  const fs::path scan_dir = door.json["scan_dir"].get<std::string>();
+  const armeye::Scan scan = armeye::ReadScan(scan_dir);
+  EXPECT_EQ(scan.frames.size(), 17u);
+  EXPECT_TRUE(scan.incomplete_reason.empty());
+  ASSERT_TRUE(scan.gt.handle && scan.gt.handle->found) << "the door scene's truth is saved";
   Eigen::Vector3d center;
-  for (int k = 0; k < 3; ++k) center[k] = j["handles"][0]["center_base_m"][k].get<double>();
-  EXPECT_LT((center - truth.box.center_m).norm(), 0.010)
-      << "centre " << center.transpose() << " truth " << truth.box.center_m.transpose();
-  EXPECT_TRUE(fs::exists(fs::path(j["scan_dir"].get<std::string>()) / "results/handle.json"));
+  for (int k = 0; k < 3; ++k) center[k] = door.json["handles"][0]["center_base_m"][k];
+  const double error_m = (center - scan.gt.handle->box.center_m).norm();
+  EXPECT_LT(error_m, 0.010) << "centre " << center.transpose() << " truth "
+                            << scan.gt.handle->box.center_m.transpose();
+  std::cout << "[ measured ] door request " << door_s << " s, handle centre error " << error_m * 1e3
+            << " mm\n";
+  EXPECT_TRUE(fs::exists(scan_dir / "results/handle.json"));
+  EXPECT_TRUE(fs::exists(scan_dir / "results/overlay.png"));
 
-  const Output joints = RunShell(cli + " listen joint_states --count 1 --duration 10 --json");
-  ASSERT_EQ(joints.exit_code, 0);
+  // Joint states come from the drives' encoders through the robot's control thread.
+  const armeye::testing::CliResult joints =
+      armeye::testing::RunCli("listen joint_states --count 1 --duration 10 --json");
+  ASSERT_EQ(joints.exit_code, 0) << joints.err;
   const nlohmann::json js = nlohmann::json::parse(joints.out);
   ASSERT_EQ(js["samples"].size(), 1u) << joints.out;
   EXPECT_EQ(js["samples"][0]["data"]["name"].size(), 5u);
   EXPECT_EQ(js["samples"][0]["data"]["name"][1], "shoulder");
 
-  // Kill the simulated drives: heartbeats stop, the Modbus servos stop answering.
-  const std::vector<pid_t> drives = Children(daemon.pid());
-  ASSERT_FALSE(drives.empty());
-  for (pid_t d : drives) kill(d, SIGKILL);
-  bool faulted = false;
-  const auto deadline = Clock::now() + std::chrono::seconds(15);
-  while (!faulted && Clock::now() < deadline) {
-    const Output s = RunShell(cli + " listen status --count 1 --duration 2 --json --volatile");
-    if (s.exit_code != 0) continue;
-    const nlohmann::json st = nlohmann::json::parse(s.out);
-    for (const auto& sample : st["samples"]) {
-      faulted = faulted || (sample["data"]["state"] == "error" &&
-                            !sample["data"]["fault"].get<std::string>().empty());
+  const Reply bad_mode = Request("mode 9 --timeout 20");
+  ASSERT_EQ(bad_mode.exit_code, 3) << bad_mode.text;
+  EXPECT_EQ(bad_mode.json["status"], "REJECTED");
+  EXPECT_NE(bad_mode.json["message"].get<std::string>().find("mode 9 is not"), std::string::npos);
+  const Reply outside = Request("pixel 700 10 --timeout 20");
+  ASSERT_EQ(outside.exit_code, 3) << outside.text;
+  EXPECT_EQ(outside.json["status"], "REJECTED");
+  EXPECT_NE(outside.json["message"].get<std::string>().find("outside the image (656x491)"),
+            std::string::npos)
+      << outside.json["message"];
+  const Reply bad_id = Request("door --id 'a b' --timeout 20");
+  ASSERT_EQ(bad_id.exit_code, 3) << bad_id.text;
+  EXPECT_EQ(bad_id.json["status"], "REJECTED");
+  const nlohmann::json status = LatestStatus();
+  ASSERT_FALSE(status.is_null());
+  EXPECT_EQ(status["state"], "active");
+
+  const std::vector<pid_t> drives = armeye::testing::ChildrenOf(daemon.pid());
+  EXPECT_FALSE(drives.empty()) << "armeyed spawned the simulated drives";
+  double seconds = 0.0;
+  EXPECT_EQ(daemon.SignalAndWait(SIGTERM, 2.0, &seconds), 0);
+  EXPECT_LT(seconds, 2.0);
+}
+
+TEST(DaemonSim, ObjectsRequestOnTheTabletopLabelsAtLeast90PercentOfTheTrueObjectPoints) {
+  armeye::testing::UseLoopbackDds();
+  setenv("ARMEYE_CLI", ARMEYE_CLI, 1);
+  const fs::path root = TempDir("objects");
+  Child daemon({ARMEYED, "--config", WriteSimConfig(root, true).string()}, root / "armeyed.log");
+
+  const fs::path cloud_path = root / "objects.ply";
+  const Reply objects =
+      Request("objects --timeout 45 --id objects-1 --cloud " + cloud_path.string());
+  ASSERT_EQ(objects.exit_code, 0) << objects.text
+                                  << armeye::testing::ReadText(root / "armeyed.log");
+  ASSERT_FALSE(objects.json["objects"].empty());
+  const armeye::Scan scan = armeye::ReadScan(objects.json["scan_dir"].get<std::string>());
+  ASSERT_FALSE(scan.gt.labels.empty()) << "the tabletop scene's truth is saved";
+
+  // Each received point, projected into the reference view, has a true label there.
+  const armeye::PointCloud cloud = armeye::ReadPly(cloud_path);
+  ASSERT_EQ(cloud.label.size(), cloud.size());
+  ASSERT_EQ(cloud.rgb.size(), cloud.size());
+  const Eigen::Isometry3d T_camera_base = scan.ref().T_base_camera.inverse();
+  std::map<std::uint32_t, std::map<std::uint16_t, int>> overlap;  // predicted -> true -> points
+  std::map<std::uint16_t, int> true_label_of_point;
+  std::vector<std::uint16_t> truth(cloud.size(), 0);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3d p = T_camera_base * cloud.xyz_m[i].cast<double>();
+    ASSERT_GT(p.z(), 0.0);
+    const int u = static_cast<int>(std::lround(scan.camera.fx * p.x() / p.z() + scan.camera.cx));
+    const int v = static_cast<int>(std::lround(scan.camera.fy * p.y() / p.z() + scan.camera.cy));
+    ASSERT_TRUE(u >= 0 && v >= 0 && u < scan.camera.width && v < scan.camera.height);
+    truth[i] = scan.gt.labels.at<std::uint16_t>(v, u);
+    ++overlap[cloud.label[i]][truth[i]];
+  }
+  // Every predicted object stands for the true label it overlaps most (background included).
+  std::map<std::uint32_t, std::uint16_t> match;
+  for (const auto& [predicted, counts] : overlap) {
+    int best = -1;
+    for (const auto& [t, n] : counts) {
+      if (n > best) {
+        best = n;
+        match[predicted] = t;
+      }
     }
   }
-  EXPECT_TRUE(faulted);
-  const Output refused = RunShell(cli + " request door --json --timeout 20");
-  EXPECT_EQ(refused.exit_code, 3);
-  EXPECT_NE(refused.out.find("send RECOVER"), std::string::npos) << refused.out;
+  int agree = 0;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    agree += truth[i] != 0 && match[cloud.label[i]] == truth[i];
+  }
+  // The true object points: the truth's object pixels with ground-truth depth.
+  const cv::Mat& gt_depth = scan.ref().gt_depth_m;
+  int object_points = 0;
+  for (int v = 0; v < scan.gt.labels.rows; ++v) {
+    for (int u = 0; u < scan.gt.labels.cols; ++u) {
+      const float d = gt_depth.at<float>(v, u);
+      object_points += scan.gt.labels.at<std::uint16_t>(v, u) != 0 && d > 0.0f && std::isfinite(d);
+    }
+  }
+  ASSERT_GT(object_points, 1000);
+  const double agreement = static_cast<double>(agree) / object_points;
+  std::cout << "[ measured ] objects request: " << objects.json["objects"].size() << " objects, "
+            << cloud.size() << " points, labels agree on " << agreement * 100.0 << " % of "
+            << object_points << " true object points, " << objects.json["seconds"] << " s\n";
+  EXPECT_GE(agreement, 0.90);
+  EXPECT_TRUE(
+      fs::exists(fs::path(objects.json["scan_dir"].get<std::string>()) / "results/overlay.png"));
 
   double seconds = 0.0;
-  EXPECT_EQ(daemon.Terminate(2.0, &seconds), 0);
+  EXPECT_EQ(daemon.SignalAndWait(SIGTERM, 2.0, &seconds), 0);
+}
+
+TEST(DaemonSim, KillingTheDrivesMidScanPublishesTheFaultAndKeepsTheIncompleteScan) {
+  armeye::testing::UseLoopbackDds();
+  setenv("ARMEYE_CLI", ARMEYE_CLI, 1);
+  const fs::path root = TempDir("fault");
+  Child daemon({ARMEYED, "--config", WriteSimConfig(root, false).string()}, root / "armeyed.log");
+  Child request({ARMEYE_CLI, "request", "door", "--json", "--timeout", "45", "--id", "fault-1"},
+                root / "request.json");
+
+  // Wait until the scan has taken two frames, then kill the drives under it.
+  const fs::path scans = root / "state" / "scans";
+  bool scanning = false;
+  for (const auto deadline = Clock::now() + std::chrono::seconds(40);
+       !scanning && Clock::now() < deadline;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(scans, ec)) {
+      scanning = scanning || fs::exists(e.path() / "images" / "0001.png");
+    }
+  }
+  ASSERT_TRUE(scanning) << armeye::testing::ReadText(root / "armeyed.log");
+  const std::vector<pid_t> drives = armeye::testing::ChildrenOf(daemon.pid());
+  ASSERT_FALSE(drives.empty());
+  for (pid_t d : drives) kill(d, SIGKILL);
+
+  ASSERT_EQ(request.Wait(40.0), 3) << armeye::testing::ReadText(root / "request.json");
+  const nlohmann::json result =
+      nlohmann::json::parse(armeye::testing::ReadText(root / "request.json"));
+  EXPECT_EQ(result["status"], "ABORTED");
+  const std::string message = result["message"];
+  EXPECT_NE(message.find("frames kept"), std::string::npos) << message;
+  const armeye::Scan partial = armeye::ReadScan(result["scan_dir"].get<std::string>());
+  EXPECT_FALSE(partial.incomplete_reason.empty());
+  EXPECT_GE(partial.frames.size(), 2u);
+  EXPECT_LT(partial.frames.size(), 17u);
+  std::cout << "[ measured ] drives killed mid-scan: " << partial.frames.size() << " frames kept, "
+            << message << "\n";
+
+  const nlohmann::json status = LatestStatus();
+  ASSERT_FALSE(status.is_null());
+  EXPECT_EQ(status["state"], "error");
+  EXPECT_FALSE(status["fault"].get<std::string>().empty());
+  EXPECT_GE(status["faults"].get<int>(), 1) << status.dump();
+
+  const Reply refused = Request("door --timeout 20");
+  EXPECT_EQ(refused.exit_code, 3);
+  EXPECT_NE(refused.text.find("send RECOVER"), std::string::npos) << refused.text;
+  // RECOVER restarts the robot: new simulated drives, enabled again.
+  const Reply recovered = Request("recover --timeout 30");
+  EXPECT_EQ(recovered.exit_code, 0) << recovered.text;
+  const nlohmann::json after = LatestStatus();
+  ASSERT_FALSE(after.is_null());
+  EXPECT_EQ(after["state"], "active");
+
+  double seconds = 0.0;
+  EXPECT_EQ(daemon.SignalAndWait(SIGTERM, 2.0, &seconds), 0);
   EXPECT_LT(seconds, 2.0);
 }
 

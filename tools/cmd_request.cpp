@@ -1,5 +1,5 @@
-// armeye request door|objects|pixel U V|recover [--timeout S] [--id ID] [--json]: sends a scan
-// request to armeyed over DDS, waits for its result and for what it published.
+// armeye request door|objects|pixel U V|recover [--timeout S] [--id ID] [--cloud PLY] [--json]:
+// sends a scan request to armeyed over DDS, waits for its result and for what it published.
 #include <unistd.h>
 
 #include <chrono>
@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "armeye/daemon/dds.hpp"
+#include "armeye/io/ply.hpp"
 #include "command.hpp"
 
 namespace armeye::cli {
@@ -21,6 +22,7 @@ struct RequestOptions {
   std::vector<std::string> what;
   double timeout_s = 60.0;
   std::string id;
+  std::string cloud;
   bool json = false;
 };
 
@@ -76,13 +78,17 @@ void SetupRequest(CLI::App& app, Run& run) {
   app.add_option("--timeout", opt->timeout_s, "Seconds to wait for the result")
       ->check(CLI::PositiveNumber);
   app.add_option("--id", opt->id, "Request id (default: <host>-<pid>-<time>)");
+  app.add_option("--cloud", opt->cloud,
+                 "Write the object cloud received from rt/armeye/objects (base frame, rgb, label) "
+                 "to this PLY");
   app.add_flag("--json", opt->json,
                "Print {request_id, status, seconds, scan_dir, handles, objects} as one object");
   app.footer(
       "Exit status: 0 when the result is OK, 3 when armeyed answered otherwise (REJECTED, BUSY, "
       "FAILED, ABORTED), 1 on errors (no daemon, timeout).\n"
       "Example: CYCLONEDDS_URI=file://$PWD/configs/cyclonedds-loopback.xml armeye request door "
-      "--json");
+      "--json\n"
+      "Example: armeye request objects --cloud /tmp/objects.ply");
   run = [opt] {
     const daemon::ScanRequest request = ParseRequest(*opt);
     const auto t0 = Clock::now();
@@ -156,9 +162,14 @@ void SetupRequest(CLI::App& app, Run& run) {
       }
     }
     std::map<std::uint32_t, std::size_t> points;
+    bool cloud_written = false;
     for (const auto& c : clouds) {
       if (c.stamp_ns != result->stamp_ns) continue;
       for (std::uint32_t l : c.cloud.label) ++points[l];
+      if (!opt->cloud.empty() && !cloud_written) {
+        WritePly(opt->cloud, c.cloud);
+        cloud_written = true;
+      }
     }
     for (const auto& set : box_sets) {
       if (set.stamp_ns != result->stamp_ns) continue;
@@ -177,7 +188,8 @@ void SetupRequest(CLI::App& app, Run& run) {
                                 {"scan_dir", result->scan_path},
                                 {"timings", daemon::ToJson(*result)["timings"]},
                                 {"handles", handles},
-                                {"objects", objects}};
+                                {"objects", objects},
+                                {"cloud", cloud_written ? nlohmann::json(opt->cloud) : nullptr}};
     if (opt->json) {
       PrintJson(out);
     } else {
@@ -187,6 +199,7 @@ void SetupRequest(CLI::App& app, Run& run) {
       if (!result->scan_path.empty()) std::cout << "scan     " << result->scan_path << "\n";
       for (const auto& h : handles) std::cout << "handle   " << h.dump() << "\n";
       for (const auto& o : objects) std::cout << "object   " << o.dump() << "\n";
+      if (cloud_written) std::cout << "cloud    " << opt->cloud << "\n";
     }
     return result->status == daemon::ResultStatus::kOk ? 0 : 3;
   };

@@ -9,6 +9,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "armeye/daemon/pipeline.hpp"
+#include "armeye/io/segment_params_io.hpp"
+
 namespace armeye::daemon {
 namespace {
 
@@ -116,6 +119,28 @@ DaemonConfig LoadDaemonConfig(const std::filesystem::path& path,
     std::string replay;
     a.Get("replay_scan", &replay, "a path");
     c.acquisition.replay_scan = Resolve(base, replay);
+    Section views = a.Child("views");
+    for (auto [key, view] : {std::pair{"door_handle", &c.acquisition.door_view},
+                             std::pair{"objects", &c.acquisition.objects_view}}) {
+      Section v = views.Child(key);
+      std::string scene;
+      if (v.Get("scene", &scene, "a path")) view->scene = Resolve(base, scene);
+      std::array<double, 3> xyz;
+      auto vec = [&](Section& s, const char* k, std::optional<std::array<double, 3>>* out) {
+        if (s.Get(k, &xyz, "a list of 3 numbers")) *out = xyz;
+      };
+      Section t = v.Child("target");
+      vec(t, "position_m", &view->target_position_m);
+      vec(t, "look_at_m", &view->target_look_at_m);
+      t.RejectUnknown();
+      vec(v, "direction_base", &view->direction_base);
+      Section p = v.Child("scene_placement");
+      vec(p, "position_m", &view->scene_position_m);
+      p.Get("yaw_deg", &view->scene_yaw_deg, "a number");
+      p.RejectUnknown();
+      v.RejectUnknown();
+    }
+    views.RejectUnknown();
     a.RejectUnknown();
   }
   {
@@ -123,6 +148,11 @@ DaemonConfig LoadDaemonConfig(const std::filesystem::path& path,
     p.Get("depth", &c.processing.depth, "a string");
     p.Get("handle", &c.processing.handle, "a string");
     p.Get("objects", &c.processing.objects, "a string");
+    p.Get("objects_depth", &c.processing.objects_depth, "a string");
+    std::string params;
+    if (p.Get("segment_params", &params, "a path")) {
+      c.processing.segment_params = Resolve(base, params);
+    }
     p.RejectUnknown();
   }
   d.RejectUnknown();
@@ -183,8 +213,14 @@ std::vector<std::string> DaemonConfig::Problems(
     for (double v : arm.initial_rad) {
       if (!std::isfinite(v)) p.push_back("daemon.arm.initial_rad: values must be finite");
     }
-  } else if (arm.driver != "none" && arm.driver != "buses") {
-    p.push_back("daemon.arm.driver: '" + arm.driver + "' is not none, ideal or buses");
+  } else if (arm.driver != "none" && arm.driver != "buses" && arm.driver != "robot") {
+    p.push_back("daemon.arm.driver: '" + arm.driver + "' is not none, ideal, buses or robot");
+  }
+  if ((arm.driver == "robot") != (acquisition.source == "robot")) {
+    p.push_back(
+        "daemon.arm.driver: must be robot exactly when daemon.acquisition.source is robot (the "
+        "robot owns the joints), got driver '" +
+        arm.driver + "' with source '" + acquisition.source + "'");
   }
   if (acquisition.source == "replay") {
     if (acquisition.replay_scan.empty()) {
@@ -193,9 +229,11 @@ std::vector<std::string> DaemonConfig::Problems(
       p.push_back("daemon.acquisition.replay_scan: " + acquisition.replay_scan.string() +
                   " has no scan.yaml");
     }
+  } else if (acquisition.source == "robot") {
+    for (const std::string& problem : RobotProblems(*this)) p.push_back(problem);
   } else {
     p.push_back("daemon.acquisition.source: '" + acquisition.source +
-                "' is not available in this build (available: replay)");
+                "' is not available in this build (available: replay, robot)");
   }
   auto method = [&](const std::string& key, const std::string& value,
                     const std::vector<std::string>& available) {
@@ -207,6 +245,16 @@ std::vector<std::string> DaemonConfig::Problems(
   method("depth", processing.depth, available_depth);
   method("handle", processing.handle, available_handle);
   method("objects", processing.objects, available_objects);
+  if (!processing.objects_depth.empty()) {
+    method("objects_depth", processing.objects_depth, available_depth);
+  }
+  if (!processing.segment_params.empty()) {
+    try {
+      ReadSegmentParamsFile(processing.segment_params.string());
+    } catch (const std::exception& e) {
+      p.push_back(std::string("daemon.processing.segment_params: ") + e.what());
+    }
+  }
   if (domain_id && (*domain_id < 0 || *domain_id > 232)) {
     p.push_back("dds.domain_id: must be in [0, 232], got " + std::to_string(*domain_id));
   }

@@ -66,10 +66,14 @@ DaemonParts MakeParts(const DaemonConfig& config) {
       throw std::runtime_error("daemon.arm.driver buses: " + s.message());
     }
     parts.arm = std::make_unique<ConfiguredJointBus>(std::move(arm));
+  } else if (config.arm.driver == "robot") {
+    RobotParts robot = MakeRobotParts(config, FindArmeyeCli());
+    parts.arm = std::move(robot.arm);
+    parts.acquisition = std::move(robot.acquisition);
   } else if (config.arm.driver != "none") {
     throw std::runtime_error("daemon.arm.driver: '" + config.arm.driver + "' is not available");
   }
-  parts.acquisition = MakeAcquisition(config.acquisition);
+  if (!parts.acquisition) parts.acquisition = MakeAcquisition(config.acquisition);
   parts.processing = MakeProcessing(config.processing, config.frame_id);
   return parts;
 }

@@ -37,7 +37,7 @@ DaemonConfig TestConfig(const fs::path& root) {
   c.arm.driver = "ideal";
   c.arm.joints = {"j1", "j2", "j3", "j4", "j5"};
   c.acquisition.replay_scan = scan_dir;
-  c.processing = {"ground_truth", "ground_truth", "ground_truth"};
+  c.processing.depth = c.processing.handle = c.processing.objects = "ground_truth";
   return c;
 }
 
@@ -110,6 +110,52 @@ class RunningDaemon {
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
+
+TEST(DaemonConfig, TheShippedSimulatedRobotConfigurationIsValid) {
+  std::vector<std::string> problems;
+  const DaemonConfig c =
+      LoadDaemonConfig(fs::path(ARMEYE_SOURCE_DIR) / "configs/sim.yaml", &problems);
+  for (const std::string& p :
+       c.Problems(AvailableDepthMethods(), AvailableHandleMethods(), AvailableObjectMethods())) {
+    problems.push_back(p);
+  }
+  EXPECT_TRUE(problems.empty()) << problems.front();
+  EXPECT_EQ(c.acquisition.source, "robot");
+  EXPECT_EQ(c.processing.objects, "ch3");
+  EXPECT_EQ(c.acquisition.objects_view.scene.filename(), "clutter-1.yaml");
+}
+
+TEST(DaemonConfig, RobotSourceNeedsTheRobotArmARobotAndValidViews) {
+  const fs::path root = TempDir("robotconfig");
+  const fs::path file = root / "bad.yaml";
+  std::ofstream(file) << "daemon:\n  state_dir: s\n  arm: {driver: ideal, joints: [a]}\n"
+                         "  acquisition:\n    source: robot\n    views:\n"
+                         "      objects: {target: {position_m: [1, 2]}, colour: red}\n"
+                         "      pixel: {}\n"
+                         "  processing: {objects_depth: magic, segment_params: nowhere.yaml}\n";
+  std::vector<std::string> problems;
+  const DaemonConfig c = LoadDaemonConfig(file, &problems);
+  for (const std::string& p :
+       c.Problems(AvailableDepthMethods(), AvailableHandleMethods(), AvailableObjectMethods())) {
+    problems.push_back(p);
+  }
+  auto has = [&](const std::string& prefix) {
+    for (const std::string& p : problems) {
+      if (p.rfind(prefix, 0) == 0) return true;
+    }
+    return false;
+  };
+  std::string all;
+  for (const std::string& p : problems) all += p + "\n";
+  EXPECT_TRUE(has("daemon.acquisition.views.objects.target.position_m: expected a list of 3"))
+      << all;
+  EXPECT_TRUE(has("daemon.acquisition.views.objects.colour: unknown key")) << all;
+  EXPECT_TRUE(has("daemon.acquisition.views.pixel: unknown key")) << all;
+  EXPECT_TRUE(has("daemon.arm.driver: must be robot exactly when")) << all;
+  EXPECT_TRUE(has("daemon.acquisition.source robot: ")) << all;  // no robot sections
+  EXPECT_TRUE(has("daemon.processing.objects_depth: 'magic' is not available")) << all;
+  EXPECT_TRUE(has("daemon.processing.segment_params: ")) << all;
+}
 
 TEST(DaemonConfig, EveryProblemIsOneLineNamingItsKey) {
   const fs::path root = TempDir("config");

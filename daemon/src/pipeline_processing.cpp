@@ -1,8 +1,8 @@
 // The processing step: a depth method, then a handle method or an object method, chosen by name
-// in the configuration. Each method is one function; the real perception methods register here
-// as their libraries land. `ground_truth` methods use the scan's recorded truth (the simulator's
-// depth, handle box and labels): they evaluate everything downstream with perfect inputs and
-// test the daemon's request-to-publication path.
+// in the configuration. Each method is one function: depth fast / thesis (ReconstructDepth),
+// handle thesis (FindHandle), objects ch3 (Segment, thesis chapter 3). `ground_truth` methods use
+// the scan's recorded truth (the simulator's depth, handle box and labels): they evaluate
+// everything downstream with perfect inputs and test the daemon's request-to-publication path.
 #include <algorithm>
 #include <chrono>
 #include <functional>
@@ -17,8 +17,11 @@
 #include "armeye/io/image_io.hpp"
 #include "armeye/io/json.hpp"
 #include "armeye/io/ply.hpp"
+#include "armeye/io/segment_params_io.hpp"
 #include "armeye/perception/depth.hpp"
 #include "armeye/perception/handle.hpp"
+#include "armeye/perception/handle_overlay.hpp"
+#include "armeye/perception/segment.hpp"
 
 namespace armeye::daemon {
 namespace {
@@ -31,12 +34,39 @@ double Since(Clock::time_point t0) {
 /// Reference-view depth in metres (CV_32F, NaN unknown) and the camera it is on (the scan's, or
 /// its undistorted version).
 using DepthFn = std::function<Status(const Scan&, cv::Mat* depth_m, PinholeCamera* camera)>;
-/// The handle box (base frame) from the scan and the organized base-frame cloud of its depth.
-using HandleFn = std::function<Status(const Scan&, const cv::Mat& points_base_m, Detection*)>;
-/// A CV_16U label map of the reference view (0 background); for OBJECT_AT_PIXEL only the seeded
-/// object's label is non-zero.
-using ObjectFn =
-    std::function<Status(const Scan&, const cv::Mat& depth_m, const ScanRequest&, cv::Mat*)>;
+/// The handle box (base frame) from the scan and the organized base-frame cloud of its depth (on
+/// `camera`); *overlay may receive a picture of the result for people (empty: none).
+using HandleFn = std::function<Status(const Scan&, const PinholeCamera& camera,
+                                      const cv::Mat& points_base_m, Detection*, cv::Mat* overlay)>;
+/// A CV_16U label map of the reference view (0 background) from the depth (on `camera`); for
+/// OBJECT_AT_PIXEL only the seeded object's label is non-zero.
+using ObjectFn = std::function<Status(const Scan&, const cv::Mat& depth_m,
+                                      const PinholeCamera& camera, const ScanRequest&, cv::Mat*)>;
+/// Builds an object method from the processing configuration (ch3 reads its parameter file).
+using ObjectFactory = std::function<ObjectFn(const ProcessingConfig&)>;
+
+/// The reference appearance image on `camera` (undistorted when the depth method undistorted).
+cv::Mat ReferenceImageOn(const Scan& scan, const PinholeCamera& camera) {
+  cv::Mat image = scan.ReferenceAppearance();
+  if (scan.camera.HasDistortion() && !camera.HasDistortion()) {
+    image = scan.camera.UndistortImage(image);
+  }
+  return image;
+}
+
+/// Keeps only the label under the seed pixel; an error when the seed is on the background.
+Status KeepSeededObject(const ScanRequest& request, const std::string& method, cv::Mat* labels) {
+  const std::uint16_t seed = labels->at<std::uint16_t>(request.seed_v, request.seed_u);
+  if (seed == 0) {
+    return Status::Error("objects (" + method + "): the seed pixel (" +
+                         std::to_string(request.seed_u) + ", " + std::to_string(request.seed_v) +
+                         ") is on the background (no object there)");
+  }
+  cv::Mat only = (*labels == seed);
+  labels->setTo(0);
+  labels->setTo(seed, only);
+  return Status::Ok();
+}
 
 Status GroundTruthDepth(const Scan& scan, cv::Mat* depth_m, PinholeCamera* camera) {
   if (scan.ref().gt_depth_m.empty()) {
@@ -63,9 +93,15 @@ DepthFn Reconstruct(armeye::DepthMethod method) {
   };
 }
 
-/// FindHandle (thesis 2.3) with the thesis' parameters and the documented extensions.
-Status ThesisHandle(const Scan& scan, const cv::Mat& points_base_m, Detection* out) {
+/// FindHandle (thesis 2.3) with the thesis' parameters and the documented extensions; the
+/// overlay is RenderHandleOverlay's (with the truth in green when the scan has one).
+Status ThesisHandle(const Scan& scan, const PinholeCamera& camera, const cv::Mat& points_base_m,
+                    Detection* out, cv::Mat* overlay) {
   const HandleResult r = FindHandle(points_base_m, scan.ref().T_base_camera.translation());
+  std::optional<OrientedBox> truth;
+  if (scan.gt.handle && scan.gt.handle->found) truth = scan.gt.handle->box;
+  *overlay = RenderHandleOverlay(ReferenceImageOn(scan, camera), camera, scan.ref().T_base_camera,
+                                 points_base_m, r, truth);
   if (!r.found()) {
     return Status::Error(std::string("handle: ") + ToString(r.status) +
                          (r.detail.empty() ? "" : ": " + r.detail));
@@ -75,7 +111,8 @@ Status ThesisHandle(const Scan& scan, const cv::Mat& points_base_m, Detection* o
   return Status::Ok();
 }
 
-Status GroundTruthHandle(const Scan& scan, const cv::Mat&, Detection* out) {
+Status GroundTruthHandle(const Scan& scan, const PinholeCamera&, const cv::Mat&, Detection* out,
+                         cv::Mat*) {
   if (!scan.gt.handle) return Status::Error("handle: ground_truth needs gt/handle.json");
   if (!scan.gt.handle->found) return Status::Error("handle: the truth says no handle is in view");
   out->box = scan.gt.handle->box;
@@ -83,21 +120,75 @@ Status GroundTruthHandle(const Scan& scan, const cv::Mat&, Detection* out) {
   return Status::Ok();
 }
 
-Status GroundTruthObjects(const Scan& scan, const cv::Mat&, const ScanRequest& request,
-                          cv::Mat* labels) {
+Status GroundTruthObjects(const Scan& scan, const cv::Mat&, const PinholeCamera&,
+                          const ScanRequest& request, cv::Mat* labels) {
   if (scan.gt.labels.empty()) return Status::Error("objects: ground_truth needs gt/labels.png");
   *labels = scan.gt.labels.clone();
   if (request.mode == static_cast<int>(ScanMode::kObjectAtPixel)) {
-    const std::uint16_t seed = labels->at<std::uint16_t>(request.seed_v, request.seed_u);
-    if (seed == 0) {
-      return Status::Error("objects: the seed pixel (" + std::to_string(request.seed_u) + ", " +
-                           std::to_string(request.seed_v) + ") is on the background");
-    }
-    cv::Mat only = (*labels == seed);
-    labels->setTo(0);
-    labels->setTo(seed, only);
+    return KeepSeededObject(request, "ground_truth", labels);
   }
   return Status::Ok();
+}
+
+/// Segment (thesis chapter 3) of the reference view with `params`. OBJECT_AT_PIXEL keeps the
+/// segmented object under the seed pixel: the one-click segmentation of thesis chapter 4
+/// (issue 7) plugs in here when it lands.
+ObjectFn Ch3Objects(const SegmentParams& params) {
+  return [params](const Scan& scan, const cv::Mat& depth_m, const PinholeCamera& camera,
+                  const ScanRequest& request, cv::Mat* labels) {
+    SegmentInput in;
+    in.image = ReferenceImageOn(scan, camera);
+    in.depth_m = depth_m;
+    in.camera = camera;
+    in.T_base_camera = scan.ref().T_base_camera;
+    try {
+      *labels = Segment(in, params).labels;
+    } catch (const std::invalid_argument& e) {
+      return Status::Error(std::string("objects (ch3): ") + e.what());
+    }
+    if (request.mode == static_cast<int>(ScanMode::kObjectAtPixel)) {
+      return KeepSeededObject(request, "ch3", labels);
+    }
+    return Status::Ok();
+  };
+}
+
+/// Colour of a label for the overlays (16 distinct colours, BGR).
+cv::Scalar LabelColour(int label) {
+  static const int kPalette[][3] = {
+      {75, 25, 230},  {75, 180, 60},   {25, 225, 255}, {200, 130, 0},
+      {48, 130, 245}, {180, 30, 145},  {240, 240, 70}, {230, 50, 240},
+      {60, 245, 210}, {212, 190, 250}, {128, 128, 0},  {255, 190, 220},
+      {40, 110, 170}, {200, 250, 255}, {0, 0, 128},    {195, 255, 170}};
+  const int* c = kPalette[(label - 1) % 16];
+  return cv::Scalar(c[0], c[1], c[2]);
+}
+
+/// The reference image with every object tinted, outlined and numbered by its label.
+cv::Mat ObjectsOverlay(const cv::Mat& image, const cv::Mat& labels) {
+  cv::Mat out;
+  if (image.channels() == 1) {
+    cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
+  } else {
+    out = image.clone();
+  }
+  double max_label = 0.0;
+  cv::minMaxLoc(labels, nullptr, &max_label);
+  cv::Mat tint = out.clone();
+  for (int l = 1; l <= static_cast<int>(max_label); ++l) tint.setTo(LabelColour(l), labels == l);
+  cv::addWeighted(out, 0.5, tint, 0.5, 0.0, out);
+  for (int l = 1; l <= static_cast<int>(max_label); ++l) {
+    const cv::Mat mask = labels == l;
+    if (cv::countNonZero(mask) == 0) continue;
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    cv::drawContours(out, contours, -1, LabelColour(l), 2);
+    const cv::Rect box = cv::boundingRect(mask);
+    const cv::Point at(box.x + box.width / 2 - 6, box.y + box.height / 2 + 6);
+    cv::putText(out, std::to_string(l), at, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0}, 3);
+    cv::putText(out, std::to_string(l), at, cv::FONT_HERSHEY_SIMPLEX, 0.6, {255, 255, 255}, 1);
+  }
+  return out;
 }
 
 const std::map<std::string, DepthFn>& DepthMethods() {
@@ -112,8 +203,12 @@ const std::map<std::string, HandleFn>& HandleMethods() {
                                                     {"thesis", ThesisHandle}};
   return m;
 }
-const std::map<std::string, ObjectFn>& ObjectMethods() {
-  static const std::map<std::string, ObjectFn> m = {{"ground_truth", GroundTruthObjects}};
+const std::map<std::string, ObjectFactory>& ObjectMethods() {
+  static const std::map<std::string, ObjectFactory> m = {
+      {"ground_truth", [](const ProcessingConfig&) { return ObjectFn(GroundTruthObjects); }},
+      {"ch3", [](const ProcessingConfig& c) {
+         return Ch3Objects(ReadSegmentParamsFile(c.segment_params.string()));
+       }}};
   return m;
 }
 
@@ -126,8 +221,10 @@ std::vector<std::string> Names(const M& m) {
 
 class StandardProcessing : public ProcessingStep {
  public:
-  StandardProcessing(DepthFn depth, HandleFn handle, ObjectFn objects, std::string frame_id)
+  StandardProcessing(DepthFn depth, DepthFn objects_depth, HandleFn handle, ObjectFn objects,
+                     std::string frame_id)
       : depth_(std::move(depth)),
+        objects_depth_(std::move(objects_depth)),
         handle_(std::move(handle)),
         objects_(std::move(objects)),
         frame_id_(std::move(frame_id)) {}
@@ -149,7 +246,8 @@ class StandardProcessing : public ProcessingStep {
     auto t0 = Clock::now();
     cv::Mat depth_m;
     PinholeCamera camera;
-    if (Status s = depth_(scan, &depth_m, &camera); !s) return s;
+    const bool door = request.mode == static_cast<int>(ScanMode::kDoorHandle);
+    if (Status s = (door ? depth_ : objects_depth_)(scan, &depth_m, &camera); !s) return s;
     if (depth_m.type() != CV_32F || depth_m.size() != scan.camera.size()) {
       return Status::Error("depth: the method returned a map of the wrong size or type");
     }
@@ -163,9 +261,12 @@ class StandardProcessing : public ProcessingStep {
 
     t0 = Clock::now();
     const std::string prefix = request.request_id + "/";
-    if (request.mode == static_cast<int>(ScanMode::kDoorHandle)) {
+    if (door) {
       Detection handle;
-      if (Status s = handle_(scan, points, &handle); !s) return s;
+      cv::Mat overlay;
+      const Status found = handle_(scan, camera, points, &handle, &overlay);
+      if (!overlay.empty()) WriteImage(out_dir / "overlay.png", overlay);
+      if (!found) return found;
       handle.id = prefix + "0";
       handle.class_id = "door_handle";
       out->handles.push_back(handle);
@@ -178,14 +279,15 @@ class StandardProcessing : public ProcessingStep {
                      std::to_string(c.z()) + ") m";
     } else {
       cv::Mat labels;
-      if (Status s = objects_(scan, depth_m, request, &labels); !s) return s;
+      if (Status s = objects_(scan, depth_m, camera, request, &labels); !s) return s;
       if (labels.type() != CV_16U || labels.size() != scan.camera.size()) {
         return Status::Error("objects: the method returned labels of the wrong size or type");
       }
       WriteImage(out_dir / "labels.png", labels);
+      WriteImage(out_dir / "overlay.png", ObjectsOverlay(ReferenceImageOn(scan, camera), labels));
       cv::Mat object_mask = (labels > 0) & valid;
       out->objects_cloud =
-          OrganizedToCloud(points, scan.ReferenceAppearance(), labels, object_mask);
+          OrganizedToCloud(points, ReferenceImageOn(scan, camera), labels, object_mask);
       std::map<std::uint32_t, std::vector<Eigen::Vector3f>> by_label;
       for (std::size_t i = 0; i < out->objects_cloud.size(); ++i) {
         by_label[out->objects_cloud.label[i]].push_back(out->objects_cloud.xyz_m[i]);
@@ -209,6 +311,7 @@ class StandardProcessing : public ProcessingStep {
   }
 
   DepthFn depth_;
+  DepthFn objects_depth_;
   HandleFn handle_;
   ObjectFn objects_;
   std::string frame_id_;
@@ -241,7 +344,15 @@ std::unique_ptr<ProcessingStep> MakeProcessing(const ProcessingConfig& config,
     throw std::invalid_argument("daemon.processing.objects: unknown method '" + config.objects +
                                 "'");
   }
-  return std::make_unique<StandardProcessing>(d->second, h->second, o->second, frame_id);
+  const std::string& objects_depth =
+      config.objects_depth.empty() ? config.depth : config.objects_depth;
+  const auto od = DepthMethods().find(objects_depth);
+  if (od == DepthMethods().end()) {
+    throw std::invalid_argument("daemon.processing.objects_depth: unknown method '" +
+                                objects_depth + "'");
+  }
+  return std::make_unique<StandardProcessing>(d->second, od->second, h->second, o->second(config),
+                                              frame_id);
 }
 
 OrientedBox PrincipalBox(const std::vector<Eigen::Vector3f>& points_m) {

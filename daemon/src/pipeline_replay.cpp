@@ -35,6 +35,10 @@ std::pair<int, int> ReplayAcquisition::ImageSize() const {
 
 std::unique_ptr<AcquisitionStep> MakeAcquisition(const AcquisitionConfig& config) {
   if (config.source == "replay") return std::make_unique<ReplayAcquisition>(config.replay_scan);
+  if (config.source == "robot") {
+    throw std::runtime_error(
+        "daemon.acquisition.source: robot is built with the robot's joints (MakeRobotParts)");
+  }
   throw std::runtime_error("daemon.acquisition.source: '" + config.source +
                            "' is not available in this build");
 }

@@ -10,9 +10,16 @@
 //     control_rate_hz: 50           # control loop: joint readings, watchdog, requests
 //     status_rate_hz: 2             # rt/armeye/status (also published on every change)
 //     scan_budget: {max_scans: 50, max_megabytes: 2048}   # older scans are pruned
-//     arm: {driver: none | ideal | buses, joints: [j1, ...], initial_rad: [...]}
-//     acquisition: {source: replay, replay_scan: <armeye-scan/1 folder>}
-//     processing: {depth: fast, handle: thesis, objects: ground_truth}
+//     arm: {driver: none | ideal | buses | robot, joints: [j1, ...], initial_rad: [...]}
+//     acquisition:
+//       source: replay | robot
+//       replay_scan: <armeye-scan/1 folder>          # source replay
+//       views:                                       # source robot, simulated camera: per mode
+//         door_handle: {scene: <scene.yaml>}         # (OBJECT_AT_PIXEL uses objects)
+//         objects: {scene: <scene.yaml>, target: {position_m: [x, y, z], look_at_m: [x, y, z]},
+//                   direction_base: [x, y, z], scene_placement: {position_m: [...], yaw_deg: a}}
+//     processing: {depth: fast, objects_depth: <depth method>, handle: thesis, objects: ch3,
+//                  segment_params: <params.yaml>}
 //   dds:
 //     domain_id: 0                  # default: $ROS_DOMAIN_ID, else 0
 //     frame_id: base_link           # header.frame_id of everything 3-D
@@ -21,6 +28,7 @@
 // Relative paths are relative to the configuration file's folder.
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -29,21 +37,41 @@
 namespace armeye::daemon {
 
 struct ArmConfig {
-  std::string driver =
-      "none";  ///< "none" (no arm: replay only) or "mirror" (ideal simulated joints)
+  /// "none" (no arm: replay only), "ideal" (in-process ideal joints), "buses" (the file's CAN and
+  /// Modbus joints) or "robot" (the joints of the robot that acquisition source robot drives).
+  std::string driver = "none";
   std::vector<std::string> joints;
   std::vector<double> initial_rad;
 };
 
+/// What the robot looks at for one request mode (acquisition source robot). Unset members fall
+/// back to the robot sections of the file (scanner.target, scanner.direction_base,
+/// simulation.scene, simulation.scene_placement).
+struct RobotViewConfig {
+  std::filesystem::path scene;  ///< simulated camera: the scene rendered for this mode
+  std::optional<std::array<double, 3>> target_position_m;  ///< reference camera position (base)
+  std::optional<std::array<double, 3>> target_look_at_m;   ///< the point it looks at (base)
+  std::optional<std::array<double, 3>> direction_base;     ///< the scan line's direction
+  std::optional<std::array<double, 3>> scene_position_m;   ///< T_base_scene translation
+  double scene_yaw_deg = 0.0;                              ///< T_base_scene yaw about base z
+};
+
 struct AcquisitionConfig {
-  std::string source = "replay";  ///< "replay": re-process a recorded armeye-scan/1 folder
+  /// "replay": re-process a recorded armeye-scan/1 folder; "robot": the arm and camera of the
+  /// file's robot sections take the scan (drivers' Robot, the simulated drives and camera in
+  /// simulation).
+  std::string source = "replay";
   std::filesystem::path replay_scan;
+  RobotViewConfig door_view;     ///< views.door_handle
+  RobotViewConfig objects_view;  ///< views.objects (also OBJECT_AT_PIXEL)
 };
 
 struct ProcessingConfig {
-  std::string depth = "fast";            ///< fast | thesis | ground_truth
-  std::string handle = "thesis";         ///< thesis | ground_truth
-  std::string objects = "ground_truth";  ///< ground_truth (until segmentation lands)
+  std::string depth = "fast";     ///< fast | thesis | ground_truth
+  std::string handle = "thesis";  ///< thesis | ground_truth
+  std::string objects = "ch3";    ///< ch3 (thesis chapter 3 segmentation) | ground_truth
+  std::string objects_depth;      ///< depth method of OBJECTS / OBJECT_AT_PIXEL; empty = depth
+  std::filesystem::path segment_params;  ///< ch3 parameters (params.yaml); empty = defaults
 };
 
 struct DaemonConfig {

@@ -75,6 +75,28 @@ class ReplayAcquisition : public AcquisitionStep {
   int height_ = 0;
 };
 
+/// Acquisition source robot: the drivers' Robot built from the configuration file's robot
+/// sections (joints, kinematics, control, camera, scanner, simulation), shared by two parts.
+/// - `arm`: the daemon's JointBus over the robot. Open checks nothing on the wire; Enable starts
+///   the robot (spawns the simulated drives, enables the joints, starts the control thread,
+///   opens the camera); Disable is the robot's safe stop (control stopped, drives disabled and
+///   closed), deferred while a scan runs until the cancelled scan returns; Read gives the
+///   control thread's latest readings (nothing while stopped) or its latched fault; ResetFaults
+///   does nothing (Enable after Disable restarts the robot, the simulated drives too); Write is
+///   refused (the control thread commands the joints).
+/// - `acquisition`: per request, puts the mode's view in place (simulation: the scene, its
+///   placement) and runs Robot::Scan on the line plan at the view's target; the scan folder is
+///   written frame by frame, so a fault or cancel leaves a readable incomplete scan.
+struct RobotParts {
+  std::unique_ptr<JointBus> arm;
+  std::unique_ptr<AcquisitionStep> acquisition;
+};
+/// Throws std::runtime_error naming the file and key for an invalid robot configuration or a
+/// scene that cannot be loaded. `armeye_executable` runs `armeye sim drives` when spawned.
+RobotParts MakeRobotParts(const DaemonConfig& config, const std::string& armeye_executable);
+/// The robot source's configuration problems, one line each naming the key (empty when valid).
+std::vector<std::string> RobotProblems(const DaemonConfig& config);
+
 /// The methods this build offers for each processing stage (config keys daemon.processing.*).
 std::vector<std::string> AvailableDepthMethods();
 std::vector<std::string> AvailableHandleMethods();
