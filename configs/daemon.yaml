@@ -16,12 +16,14 @@ daemon:
     joints: [joint1, joint2, joint3, joint4, joint5]
     initial_rad: [0.0, -0.6, 1.2, 0.3, 0.0]
   acquisition:
-    source: replay                 # re-process a recorded armeye-scan/1 folder
+    source: replay                 # replay: re-process a recorded armeye-scan/1 folder; robot:
+                                   # the arm scans (configs/sim.yaml)
     replay_scan: ../../shared/data/holo-000-dev/scans/ref010
   processing:
     depth: fast                    # fast | thesis | ground_truth
     handle: thesis                 # thesis | ground_truth
-    objects: ground_truth          # until the segmentation lands
+    objects: ch3                   # ch3 (thesis chapter 3 segmentation) | ground_truth
+    segment_params: segment_params.yaml   # ch3 parameters (armeye learn writes this format)
 dds:
   frame_id: base_link
   joint_states_rate_hz: 50

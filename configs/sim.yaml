@@ -33,13 +33,14 @@ can:
   interface: "virtual:/tmp/armeye-sim.can.sock"
   sync_period_us: 4000        # 250 Hz control cycle
   heartbeat_period_ms: 20
-  heartbeat_timeout_ms: 200   # generous: the simulated drives share a loaded CPU
+  heartbeat_timeout_ms: 1000  # generous: the simulated drives share a loaded CPU
   sdo_timeout_ms: 100
   pdo_timeout_cycles: 10
 
 modbus:
   tcp: "127.0.0.1:15020"
-  timeout_ms: 20              # per request; a healthy exchange on 127.0.0.1 takes ~0.1 ms
+  timeout_ms: 100             # per request; a healthy exchange on 127.0.0.1 takes ~0.1 ms, but
+                              # the simulated servos share the CPU with the reconstruction
   retries: 1
   word_order: big
   registers: {control_word: 0, target: 1, status_word: 3, actual_position: 4,

@@ -49,19 +49,8 @@ void ReplaceAll(std::string* text, const std::string& from, const std::string& t
   }
 }
 
-/// Sets the value of the first "  <key>: <number>" line.
-void SetNumber(std::string* text, const std::string& key, const std::string& value) {
-  const auto at = text->find("\n  " + key + ":");
-  ASSERT_NE(at, std::string::npos) << key;
-  const auto begin = at + key.size() + 4;
-  const auto end = text->find_first_of(" \n#", begin + 1);
-  text->replace(begin, end - begin, " " + value);
-}
-
-/// configs/sim.yaml as shipped, written into `root` with its relative paths made absolute, the
-/// state directory in `root`, and (for a shared 2-core CI host) the bus timeouts widened: a 20 ms
-/// Modbus timeout faults the arm when the reconstruction and other jobs starve the drives, which
-/// the daemon reports correctly, but these tests are about the request path.
+/// configs/sim.yaml as shipped, written into `root` with its relative paths made absolute and the
+/// state directory in `root` (and, for the objects test, ground-truth depth for the objects).
 fs::path WriteSimConfig(const fs::path& root, bool gt_depth_for_objects) {
   const fs::path configs = fs::path(ARMEYE_SOURCE_DIR) / "configs";
   std::string text = armeye::testing::ReadText(configs / "sim.yaml");
@@ -72,8 +61,6 @@ fs::path WriteSimConfig(const fs::path& root, bool gt_depth_for_objects) {
   if (gt_depth_for_objects) {
     ReplaceAll(&text, "    objects: ch3\n", "    objects: ch3\n    objects_depth: ground_truth\n");
   }
-  SetNumber(&text, "timeout_ms", "100");  // modbus.timeout_ms
-  SetNumber(&text, "heartbeat_timeout_ms", "1000");
   const fs::path cfg = root / "sim.yaml";
   std::ofstream(cfg) << text;
   return cfg;
@@ -92,13 +79,24 @@ Reply Request(const std::string& args) {
   return reply;
 }
 
-/// The latest rt/armeye/status (transient-local: the last one published), or null.
+/// The newest rt/armeye/status sample heard within 1.5 s (the daemon publishes at 2 Hz; a
+/// late-joining reader first gets the transient-local history), or null.
 nlohmann::json LatestStatus() {
   const armeye::testing::CliResult r =
-      armeye::testing::RunCli("listen status --count 1 --duration 5 --json");
+      armeye::testing::RunCli("listen status --duration 1.5 --json");
   if (r.exit_code != 0) return nullptr;
   const nlohmann::json j = nlohmann::json::parse(r.out);
-  return j["samples"].empty() ? nlohmann::json() : j["samples"][0]["data"];
+  return j["samples"].empty() ? nlohmann::json() : j["samples"].back()["data"];
+}
+
+/// LatestStatus until its state is `state` or timeout_s passed; the last one seen.
+nlohmann::json WaitForState(const std::string& state, double timeout_s) {
+  nlohmann::json s;
+  const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
+  do {
+    s = LatestStatus();
+  } while (!(s.is_object() && s["state"] == state) && Clock::now() < deadline);
+  return s;
 }
 
 TEST(DaemonSim, DoorRequestOnTheSimulatedRobotGivesTheHandleWithin10mmAndMalformedOnesTheirError) {
@@ -266,7 +264,7 @@ TEST(DaemonSim, KillingTheDrivesMidScanPublishesTheFaultAndKeepsTheIncompleteSca
   std::cout << "[ measured ] drives killed mid-scan: " << partial.frames.size() << " frames kept, "
             << message << "\n";
 
-  const nlohmann::json status = LatestStatus();
+  const nlohmann::json status = WaitForState("error", 10.0);
   ASSERT_FALSE(status.is_null());
   EXPECT_EQ(status["state"], "error");
   EXPECT_FALSE(status["fault"].get<std::string>().empty());
@@ -278,7 +276,7 @@ TEST(DaemonSim, KillingTheDrivesMidScanPublishesTheFaultAndKeepsTheIncompleteSca
   // RECOVER restarts the robot: new simulated drives, enabled again.
   const Reply recovered = Request("recover --timeout 30");
   EXPECT_EQ(recovered.exit_code, 0) << recovered.text;
-  const nlohmann::json after = LatestStatus();
+  const nlohmann::json after = WaitForState("active", 10.0);
   ASSERT_FALSE(after.is_null());
   EXPECT_EQ(after["state"], "active");
 

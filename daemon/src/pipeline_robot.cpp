@@ -3,6 +3,7 @@
 #include <cmath>
 #include <mutex>
 #include <stdexcept>
+#include <thread>
 
 #include "armeye/daemon/pipeline.hpp"
 #include "armeye/drivers/arm.hpp"
@@ -76,15 +77,32 @@ View ResolveView(const std::string& key, const RobotViewConfig& c, const RobotCo
 
 /// The robot and the bookkeeping that lets the control thread (JointBus calls) and the worker
 /// (scans) share it: lifecycle changes and reads under `mu`; a scan runs outside it with
-/// `scanning` set, and a stop requested meanwhile waits for the scan's end.
+/// `scanning` set, and a stop requested meanwhile waits for the scan's end. A stop runs outside
+/// `mu` with `stopping` set (on the `stopper` thread when the control thread asked for it): a
+/// robot whose drives died takes seconds to stop (every command times out), and the daemon's
+/// control loop must keep publishing its status and feeding the watchdog meanwhile.
 struct SharedRobot {
   explicit SharedRobot(RobotConfig config) : robot(std::move(config)) {}
+  ~SharedRobot() { JoinStopper(); }
+  void JoinStopper() {
+    if (stopper.joinable()) stopper.join();
+  }
+  /// Stops the robot on the calling thread, outside `mu` (`lock` holds it on entry and exit).
+  void StopUnlocked(std::unique_lock<std::mutex>& lock) {
+    stopping = true;
+    lock.unlock();
+    robot.Stop();
+    lock.lock();
+    stopping = false;
+  }
   Robot robot;
   std::vector<View> views;  // [0] door handle, [1] objects
   int current_view = -1;    // the view whose scene the camera renders
   std::mutex mu;
   bool scanning = false;
   bool stop_pending = false;
+  bool stopping = false;  // robot.Stop() is running; nobody else touches `robot`
+  std::thread stopper;
 };
 
 class RobotJointBus : public JointBus {
@@ -95,29 +113,42 @@ class RobotJointBus : public JointBus {
   const std::vector<std::string>& names() const override { return names_; }
   Status Open() override { return Status::Ok(); }
   Status Enable() override {
-    std::lock_guard<std::mutex> lock(r_->mu);
-    if (r_->scanning) return Status::Error("robot: a cancelled scan is still stopping; retry");
+    r_->JoinStopper();
+    std::unique_lock<std::mutex> lock(r_->mu);
+    if (r_->scanning || r_->stopping) {
+      return Status::Error("robot: a cancelled scan is still stopping; retry");
+    }
     r_->stop_pending = false;
     if (r_->robot.started() && !r_->robot.control().fault()) return Status::Ok();
-    r_->robot.Stop();  // a faulted robot restarts from scratch (the simulated drives too)
+    r_->StopUnlocked(lock);  // a faulted robot restarts from scratch (the simulated drives too)
     r_->current_view = -1;
     if (Status s = r_->robot.Start(); !s) return Status::Error("robot: " + s.message());
     return Status::Ok();
   }
   Status Disable() override {
-    std::lock_guard<std::mutex> lock(r_->mu);
+    std::unique_lock<std::mutex> lock(r_->mu);
     if (r_->scanning) {
       r_->stop_pending = true;  // the daemon cancelled the scan; it stops the robot on return
-    } else {
-      r_->robot.Stop();
+      return Status::Ok();
     }
+    if (r_->stopping || !r_->robot.started()) return Status::Ok();
+    // The control loop's fault already held the joints; the stop runs beside the daemon's loop.
+    r_->stopping = true;
+    lock.unlock();
+    r_->JoinStopper();  // a previous stop has finished (stopping was false)
+    SharedRobot* r = r_.get();
+    r_->stopper = std::thread([r] {
+      r->robot.Stop();
+      std::lock_guard<std::mutex> l(r->mu);
+      r->stopping = false;
+    });
     return Status::Ok();
   }
   Status ResetFaults() override { return Status::Ok(); }
   Status Read(std::vector<JointState>* states) override {
     std::lock_guard<std::mutex> lock(r_->mu);
     states->clear();
-    if (!r_->robot.started()) return Status::Ok();
+    if (r_->stopping || !r_->robot.started()) return Status::Ok();
     if (Status f = r_->robot.control().fault(); !f) return Status::Error("robot: " + f.message());
     JointSample s;
     if (!r_->robot.control().Latest(&s)) return Status::Ok();
@@ -135,11 +166,12 @@ class RobotJointBus : public JointBus {
     return Status::Error("robot: the robot's control thread commands the joints");
   }
   void Close() override {
+    r_->JoinStopper();
     std::unique_lock<std::mutex> lock(r_->mu);
     if (r_->scanning) {
-      r_->stop_pending = true;
-    } else {
-      r_->robot.Stop();
+      r_->stop_pending = true;  // the worker stops the robot when its scan returns
+    } else if (!r_->stopping) {
+      r_->StopUnlocked(lock);
     }
   }
 
@@ -165,7 +197,7 @@ class RobotAcquisition : public AcquisitionStep {
                  const std::atomic<bool>& cancel) override {
     {
       std::lock_guard<std::mutex> lock(r_->mu);
-      if (!r_->robot.started() || r_->stop_pending) {
+      if (r_->stopping || !r_->robot.started() || r_->stop_pending) {
         return Status::Error("robot: not running (the daemon is not active)");
       }
       if (Status f = r_->robot.control().fault(); !f) {
@@ -186,11 +218,11 @@ class RobotAcquisition : public AcquisitionStep {
       status = result.status;
     }
     {
-      std::lock_guard<std::mutex> lock(r_->mu);
+      std::unique_lock<std::mutex> lock(r_->mu);
       r_->scanning = false;
       if (r_->stop_pending) {
-        r_->robot.Stop();
         r_->stop_pending = false;
+        r_->StopUnlocked(lock);
       }
     }
     if (!status) {
