@@ -12,14 +12,24 @@ endif()
 option(ARMEYE_BUILD_TESTS "Build the unit and integration tests" ON)
 option(ARMEYE_BUILD_BENCH "Build the benchmarks" ON)
 set(ARMEYE_SANITIZE "" CACHE STRING "Sanitizers to build with: '', 'address,undefined' or 'thread'")
+option(ARMEYE_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; instruments everything)" OFF)
 
 add_compile_options(-Wall -Wextra -Werror)
 if(ARMEYE_SANITIZE)
   # GCC 12 reports false -Wmaybe-uninitialized in libstdc++ (std::regex, std::function) and
   # Eigen when instrumented; the release build keeps the warning as an error.
-  add_compile_options(-fsanitize=${ARMEYE_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer
-                      -Wno-maybe-uninitialized)
+  add_compile_options(-fsanitize=${ARMEYE_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
   add_link_options(-fsanitize=${ARMEYE_SANITIZE})
+endif()
+if(ARMEYE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "ARMEYE_FUZZ needs clang (libFuzzer): configure with CC=clang CXX=clang++")
+  endif()
+  # Coverage for libFuzzer in every library; only the fuzz targets link the fuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 # Where tests find ../shared/data (override with -DARMEYE_SHARED_DATA_DIR=...).
@@ -39,8 +49,10 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 find_package(CycloneDDS REQUIRED)
-if(ARMEYE_BUILD_TESTS)
+if(ARMEYE_BUILD_TESTS OR ARMEYE_FUZZ)
   enable_testing()
+endif()
+if(ARMEYE_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
 endif()

@@ -19,3 +19,8 @@ if(TARGET armeye_integration_tests)
   pkg_check_modules(BK_MAXFLOW REQUIRED IMPORTED_TARGET maxflow)
   target_link_libraries(armeye_integration_tests PRIVATE PkgConfig::BK_MAXFLOW)
 endif()
+
+# libFuzzer targets (clang, -DARMEYE_FUZZ=ON): tests/fuzz.
+if(ARMEYE_FUZZ)
+  add_subdirectory(fuzz)
+endif()

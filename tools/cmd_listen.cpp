@@ -37,7 +37,7 @@ std::string Summary(const std::string& topic, const nlohmann::json& j) {
     return j["request_id"].get<std::string>() + " " + j["status"].get<std::string>() + " " +
            j["message"].get<std::string>() + " (" + j["scan_dir"].get<std::string>() + ")";
   }
-  return j.dump();
+  return DumpJson(j);
 }
 
 void SetupListen(CLI::App& app, Run& run) {
@@ -88,7 +88,7 @@ void SetupListen(CLI::App& app, Run& run) {
         if (collect) {
           samples.push_back({{"topic", topic}, {"data", j}});
         } else if (opt->json) {
-          std::cout << nlohmann::json{{"topic", topic}, {"data", j}}.dump() << std::endl;
+          std::cout << DumpJson(nlohmann::json{{"topic", topic}, {"data", j}}) << std::endl;
         } else {
           std::cout << topic << ": " << Summary(topic, j) << std::endl;
         }

@@ -185,8 +185,8 @@ void SetupRequest(CLI::App& app, Run& run) {
                 << out["status"].get<std::string>() << " in " << seconds
                 << " s: " << result->message << "\n";
       if (!result->scan_path.empty()) std::cout << "scan     " << result->scan_path << "\n";
-      for (const auto& h : handles) std::cout << "handle   " << h.dump() << "\n";
-      for (const auto& o : objects) std::cout << "object   " << o.dump() << "\n";
+      for (const auto& h : handles) std::cout << "handle   " << DumpJson(h) << "\n";
+      for (const auto& o : objects) std::cout << "object   " << DumpJson(o) << "\n";
     }
     return result->status == daemon::ResultStatus::kOk ? 0 : 3;
   };

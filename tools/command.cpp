@@ -22,7 +22,11 @@ const std::vector<CommandSpec>& Commands() {
 }
 
 void PrintJson(const nlohmann::json& j) {
-  std::cout << j.dump(2) << std::endl;
+  std::cout << DumpJson(j, 2) << std::endl;
+}
+
+std::string DumpJson(const nlohmann::json& j, int indent) {
+  return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 std::string GroupDescription(const std::string& group) {

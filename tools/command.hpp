@@ -30,6 +30,9 @@ const std::vector<CommandSpec>& Commands();
 
 /// Prints one JSON object on stdout (for --json).
 void PrintJson(const nlohmann::json& j);
+/// j serialised; bytes that are not UTF-8 (a request id another DDS node sent) become U+FFFD
+/// instead of making nlohmann::json throw. indent < 0: one line.
+std::string DumpJson(const nlohmann::json& j, int indent = -1);
 
 /// Group descriptions for nested commands ("eval", "sim", ...).
 std::string GroupDescription(const std::string& group);

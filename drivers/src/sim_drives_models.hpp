@@ -101,7 +101,6 @@ class CanopenDrive {
   std::optional<std::vector<std::uint32_t>> pending_rpdo_;
   double last_heartbeat_s_ = -1e9;
   int sync_count_ = 0;
-  bool fault_was_active_ = false;
 };
 
 class ModbusServo {

@@ -311,7 +311,12 @@ Status V4l2Camera::Grab(std::int64_t not_before_ns, double timeout_s, CameraFram
     const std::int64_t dequeued = MonotonicNowNs();
     if (b.index >= buffers_.size()) return Fail("VIDIOC_DQBUF: buffer index out of range");
     std::int64_t stamp = dequeued;
-    if ((b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) {
+    // A driver stamp outside [0, ~292 years) or with tv_usec out of range is not a time: it is
+    // treated as no stamp (found by tests/fuzz/fuzz_v4l2_buffers: the arithmetic overflowed).
+    const bool stamp_sane = b.timestamp.tv_sec >= 0 && b.timestamp.tv_sec < 9000000000LL &&
+                            b.timestamp.tv_usec >= 0 && b.timestamp.tv_usec < 1000000;
+    if (stamp_sane &&
+        (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) {
       stamp = static_cast<std::int64_t>(b.timestamp.tv_sec) * 1000000000LL +
               static_cast<std::int64_t>(b.timestamp.tv_usec) * 1000LL;
       if ((b.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK) == V4L2_BUF_FLAG_TSTAMP_SRC_EOF)

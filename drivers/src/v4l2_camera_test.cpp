@@ -172,6 +172,20 @@ TEST(V4l2Camera, SkipsFramesExposedBeforeTheRequestAndCorruptFrames) {
   EXPECT_NE(st.message().find("dropped 1 older than requested"), std::string::npos) << st.message();
 }
 
+// Found by tests/fuzz/fuzz_v4l2_buffers: a negative driver stamp overflowed the conversion.
+TEST(V4l2Camera, AGarbageDriverTimestampFallsBackToTheDequeueTime) {
+  FakeV4l2Device::Config c;
+  c.end_of_frame_stamps = true;
+  Rig rig(c);
+  ASSERT_TRUE(rig.cam->Open());
+  const std::int64_t before = MonotonicNowNs();
+  ASSERT_TRUE(rig.dev->Deliver(rig.dev->Encode(Pattern()), -9223372036854775000LL));
+  CameraFrame f;
+  ASSERT_TRUE(rig.cam->Grab(0, 1.0, &f));
+  EXPECT_GE(f.stamp_ns, before - 1000000000LL);  // at most a frame interval before dequeue
+  EXPECT_LE(f.stamp_ns, MonotonicNowNs());
+}
+
 TEST(V4l2Camera, EndOfFrameStampsAreMovedToTheStartOfExposure) {
   FakeV4l2Device::Config c;
   c.end_of_frame_stamps = true;

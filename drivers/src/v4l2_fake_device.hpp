@@ -49,7 +49,7 @@ class FakeV4l2Device : public V4l2Syscalls {
     queued_.pop_front();
     Buf& b = bufs_[i];
     const std::size_t n = std::min(bytes.size(), b.mem.size());
-    std::memcpy(b.mem.data(), bytes.data(), n);
+    if (n > 0) std::memcpy(b.mem.data(), bytes.data(), n);
     b.bytesused = static_cast<std::uint32_t>(n);
     b.stamp_ns = stamp_ns;
     b.error = error;

@@ -75,7 +75,7 @@ void WriteJsonFile(const std::filesystem::path& path, const nlohmann::json& j) {
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
   std::ofstream out(path, std::ios::trunc);
   if (!out) throw std::runtime_error(path.string() + ": cannot open for writing");
-  out << j.dump(2) << "\n";
+  out << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   if (!out) throw std::runtime_error(path.string() + ": short write");
 }
 

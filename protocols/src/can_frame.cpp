@@ -12,7 +12,8 @@ bool Frame::IsValid(std::string* error) const {
     if (error) *error = "CAN frame dlc " + std::to_string(dlc) + " > 8";
     return false;
   }
-  const std::uint32_t mask = extended ? kExtendedMask : kStandardMask;
+  // Error frames carry CAN_ERR_* class bits (up to 29) in the identifier, whatever the format.
+  const std::uint32_t mask = extended || this->error ? kExtendedMask : kStandardMask;
   if ((id & ~mask) != 0) {
     if (!error) return false;
     char buf[80];

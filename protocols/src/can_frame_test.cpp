@@ -70,6 +70,23 @@ TEST(CanFrame, ValidatesIdentifierWidthAndDlc) {
   EXPECT_FALSE(f.IsValid(&err));
 }
 
+// Found by tests/fuzz/fuzz_can_frames: DecodeWire accepted an error frame whose class bits
+// exceed 11 bits, and IsValid then refused the frame it had produced.
+TEST(CanFrame, ErrorFramesWithWideClassBitsAreValidAndRoundTrip) {
+  WireFrame w{};
+  w[2] = 0x60;
+  w[3] = 0x61;  // can_id 0x61600000: RTR | ERR, class bits 0x01600000
+  Frame f;
+  std::string err;
+  ASSERT_TRUE(DecodeWire(w.data(), w.size(), &f, &err)) << err;
+  EXPECT_TRUE(f.error);
+  EXPECT_TRUE(f.IsValid(&err)) << err;
+  Frame again;
+  const WireFrame back = EncodeWire(f);
+  ASSERT_TRUE(DecodeWire(back.data(), back.size(), &again, &err));
+  EXPECT_EQ(again, f);
+}
+
 TEST(CanFrame, PrintsCandumpStyle) {
   Frame f;
   f.id = 0x601;
