@@ -1,5 +1,6 @@
 # armeye_perception: pure computation on images, depth, poses and parameters. No I/O.
-# Files are prefixed by capability: depth_*, handle_*, segment_*, maxflow_*, features_*.
+# Files are prefixed by capability: depth_*, handle_*, segment_*, maxflow_*, features_*,
+# oneclick_* (chapter 4), normals_*, ellipsoid_*, dml_*, bk2010_*.
 armeye_library(armeye_perception
   DEPS armeye_core opencv_core opencv_imgproc opencv_calib3d opencv_video opencv_optflow
        opencv_ximgproc Eigen3::Eigen Threads::Threads

@@ -1,5 +1,6 @@
 // armeye segment <scan> --out <dir>: every object in the reference view (thesis chapter 3),
-// also on a bare RGB-D pair (--rgb --depth-mm --camera).
+// also on a bare RGB-D pair (--rgb --depth-mm --camera); with --seed U,V the one object at that
+// pixel (thesis chapter 4, or the chapter-3 / Bjorkman-Kragic energies with --method).
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -14,6 +15,7 @@
 #include "armeye/io/scan_io.hpp"
 #include "armeye/perception/depth.hpp"
 #include "armeye/perception/segment.hpp"
+#include "armeye/perception/segment_oneclick.hpp"
 #include "command.hpp"
 #include "segment_params_file.hpp"
 
@@ -31,8 +33,32 @@ struct SegmentCliOptions {
   std::string rgb;
   std::string depth_mm;
   std::string camera;
+  std::string seed;
+  std::string method = "ch4";
   bool json = false;
 };
+
+// "U,V" -> pixel; throws the one-line error for anything else.
+cv::Point ParseSeed(const std::string& text) {
+  const std::size_t comma = text.find(',');
+  auto bad = [&] {
+    return std::runtime_error("segment: --seed '" + text +
+                              "': expected U,V (pixel column,row, integers)");
+  };
+  if (comma == std::string::npos) throw bad();
+  auto parse = [&](const std::string& t) {
+    std::size_t used = 0;
+    int v = 0;
+    try {
+      v = std::stoi(t, &used);
+    } catch (const std::exception&) {
+      throw bad();
+    }
+    if (used != t.size()) throw bad();
+    return v;
+  };
+  return {parse(text.substr(0, comma)), parse(text.substr(comma + 1))};
+}
 
 PinholeCamera ReadCameraYaml(const std::string& path) {
   YAML::Node n;
@@ -107,6 +133,86 @@ cv::Mat SeedImage(const cv::Mat& image, const SeedResult& s) {
   return out;
 }
 
+cv::Mat OneClickOverlay(const cv::Mat& image, const OneClickResult& r) {
+  cv::Mat out = ToBgr(image);
+  cv::Mat tint = out.clone();
+  tint.setTo(Colour(1), r.mask);
+  cv::addWeighted(out, 0.5, tint, 0.5, 0, out);
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(r.mask.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  cv::drawContours(out, contours, -1, Colour(1), 2);
+  cv::rectangle(out, r.window, cv::Scalar(200, 200, 200), 1);
+  cv::drawMarker(out, r.seed_px, cv::Scalar(0, 0, 0), cv::MARKER_CROSS, 15, 4);
+  cv::drawMarker(out, r.seed_px, cv::Scalar(255, 255, 255), cv::MARKER_CROSS, 15, 2);
+  return out;
+}
+
+nlohmann::json MatrixJson(const Eigen::Matrix4d& m) {
+  nlohmann::json j = nlohmann::json::array();
+  for (int i = 0; i < 4; ++i) j.push_back({m(i, 0), m(i, 1), m(i, 2), m(i, 3)});
+  return j;
+}
+
+nlohmann::json BoxJson(const OrientedBox& b) {
+  return {{"center_m", {b.center_m.x(), b.center_m.y(), b.center_m.z()}},
+          {"axes",
+           {{b.axes(0, 0), b.axes(0, 1), b.axes(0, 2)},
+            {b.axes(1, 0), b.axes(1, 1), b.axes(1, 2)},
+            {b.axes(2, 0), b.axes(2, 1), b.axes(2, 2)}}},
+          {"size_m", {b.size_m.x(), b.size_m.y(), b.size_m.z()}}};
+}
+
+nlohmann::json OneClickJson(const OneClickResult& r) {
+  nlohmann::json history = nlohmann::json::array();
+  for (const OneClickIteration& h : r.history) {
+    history.push_back({{"iteration", h.iteration},
+                       {"object_px", h.object_px},
+                       {"changed_px", h.changed_px},
+                       {"energy", h.energy},
+                       {"ellipsoid_k", h.ellipsoid_k},
+                       {"dml_triplets", h.dml_triplets},
+                       {"dml_violations", h.dml_violations},
+                       {"dml_loss", h.dml_loss},
+                       {"event", h.event},
+                       {"seconds", h.seconds}});
+  }
+  nlohmann::json timings = nlohmann::json::object();
+  for (const auto& [stage, t] : r.timings_s) timings[stage] = t;
+  nlohmann::json j = {
+      {"method", OneClickMethodName(r.method)},
+      {"seed_px", {r.seed_px.x, r.seed_px.y}},
+      {"seed_point_base_m",
+       {r.seed_point_base_m.x(), r.seed_point_base_m.y(), r.seed_point_base_m.z()}},
+      {"window_px", {r.window.x, r.window.y, r.window.width, r.window.height}},
+      {"pixels", r.pixels},
+      {"points", r.points},
+      {"bbox_px", {r.bbox_px.x, r.bbox_px.y, r.bbox_px.width, r.bbox_px.height}},
+      {"centroid_base_m", {r.centroid_base_m.x(), r.centroid_base_m.y(), r.centroid_base_m.z()}},
+      {"box_base", BoxJson(r.box_base)},
+      {"outcome", OneClickOutcomeName(r.outcome)},
+      {"collapse_detected", r.collapse_detected},
+      {"growth_detected", r.growth_detected},
+      {"message", r.message},
+      {"iterations", history},
+      {"timings_s", timings},
+      {"total_s", r.total_seconds},
+      {"cloud", "object_1.ply"}};
+  if (r.method == OneClickMethod::kChapter4) {
+    j["metrics"] = {
+        {"convex", MatrixJson(r.metrics[0])},
+        {"concave", MatrixJson(r.metrics[1])},
+        {"undetermined", MatrixJson(r.metrics[2])},
+        {"rho", {"appearance", "texture", "depth", "normal_angle"}},
+        {"rho_scale", {r.rho_scale[0], r.rho_scale[1], r.rho_scale[2], r.rho_scale[3]}}};
+    const Ellipsoid& e = r.ellipsoid;
+    j["ellipsoid"] = {{"valid", e.valid},
+                      {"k", e.k},
+                      {"center_camera_m", {e.center_m.x(), e.center_m.y(), e.center_m.z()}},
+                      {"radii_m", {e.radii_m.x(), e.radii_m.y(), e.radii_m.z()}}};
+  }
+  return j;
+}
+
 nlohmann::json ObjectJson(const SegmentedObject& o) {
   return {
       {"id", o.id},
@@ -137,16 +243,26 @@ void SetupSegment(CLI::App& app, Run& run) {
   app.add_option("--rgb", opt->rgb, "RGB-D mode: colour image (no scan)");
   app.add_option("--depth-mm", opt->depth_mm, "RGB-D mode: registered uint16 depth in mm");
   app.add_option("--camera", opt->camera, "RGB-D mode: camera.yaml (width height fx fy cx cy)");
+  app.add_option("--seed", opt->seed,
+                 "One-click mode: segment the object at pixel U,V of the reference view");
+  app.add_option("--method", opt->method, "One-click mode: ch4 (default), ch3 or bk2010")
+      ->check(CLI::IsMember({"ch4", "ch3", "bk2010"}));
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(
-      "Writes labels.png (uint16, 0 = background, 1..N), overlay.png, seeds.png (object seeds in "
+      "With --seed: labels.png (uint16, 1 = the object), overlay.png (seed cross, work window), "
+      "object_1.ply and object.json (box, learned matrices, iteration history, outcome).\n"
+      "Without: writes labels.png (uint16, 0 = background, 1..N), overlay.png, seeds.png (object "
+      "seeds in "
       "colour, background seed grey, boundaries white), object_<id>.ply (base frame; camera frame "
       "in RGB-D mode) and objects.json.\n"
       "Example: armeye segment scans/tabletop_03 --out /tmp/seg03\n"
       "Example: armeye segment --rgb ../shared/data/uois-tabletop-rgbd/rgb_0000.png --depth-mm "
       "../shared/data/uois-tabletop-rgbd/depth_0000.png --camera "
-      "../shared/data/uois-tabletop-rgbd/camera.yaml --out /tmp/uois0");
+      "../shared/data/uois-tabletop-rgbd/camera.yaml --out /tmp/uois0\n"
+      "Example: armeye segment /tmp/table/thin-1 --seed 402,260 --method ch4 --out /tmp/cup");
   run = [opt] {
+    // A malformed seed fails before any depth is reconstructed.
+    const cv::Point seed = opt->seed.empty() ? cv::Point(-1, -1) : ParseSeed(opt->seed);
     const SegmentParams params = ReadSegmentParamsFile(opt->params);
     SegmentInput in;
     std::string source, depth_source, name;
@@ -195,6 +311,45 @@ void SetupSegment(CLI::App& app, Run& run) {
         throw std::runtime_error((opt->depth.empty() ? opt->scan : opt->depth) +
                                  ": depth size differs from the scan's camera");
       }
+    }
+    if (!opt->seed.empty()) {
+      OneClickOptions oc;
+      oc.ch3 = params;
+      ParseOneClickMethod(opt->method, &oc.method);
+      const OneClickResult r = SegmentAtPixel(in, seed.x, seed.y, oc);
+      const fs::path out(opt->out);
+      fs::create_directories(out);
+      cv::Mat labels(r.mask.size(), CV_16U, cv::Scalar(0));
+      labels.setTo(1, r.mask);
+      WriteImage(out / "labels.png", labels);
+      WriteImage(out / "overlay.png", OneClickOverlay(in.image, r));
+      WritePly(out / "object_1.ply", OrganizedToCloud(r.points_base, ToBgr(in.image), {}, r.mask));
+      nlohmann::json j = OneClickJson(r);
+      j["scan"] = name;
+      j["depth"] = depth_source;
+      j["frame"] = opt->rgb.empty() ? "base" : "camera";
+      j["out"] = out.string();
+      WriteJsonFile(out / "object.json", j);
+      if (opt->json) {
+        PrintJson(j);
+        return 0;
+      }
+      std::cout << std::fixed << std::setprecision(3) << "scan     " << name << "\n"
+                << "depth    " << depth_source << "\n"
+                << "seed     (" << seed.x << ", " << seed.y << ") at "
+                << r.seed_point_base_m.transpose() << " m\n"
+                << "method   " << OneClickMethodName(r.method) << "\n"
+                << "object   " << r.pixels << " px, centroid " << r.centroid_base_m.transpose()
+                << " m, box " << r.box_base.size_m.transpose() << " m\n";
+      for (const OneClickIteration& h : r.history) {
+        std::cout << "  iter " << std::setw(2) << h.iteration << "  " << std::setw(6) << h.object_px
+                  << " px  changed " << std::setw(6) << h.changed_px << "  energy " << h.energy
+                  << (h.event.empty() ? "" : "  " + h.event) << "\n";
+      }
+      std::cout << "outcome  " << r.message << "\n"
+                << "time     " << r.total_seconds << " s\n"
+                << "wrote    " << out.string() << "\n";
+      return 0;
     }
     const SegmentResult r = Segment(in, params);
     const fs::path out(opt->out);
@@ -250,7 +405,9 @@ void SetupSegment(CLI::App& app, Run& run) {
 
 }  // namespace
 
-ARMEYE_COMMAND("segment", "Segment every object in a scan's reference view (thesis chapter 3)",
+ARMEYE_COMMAND("segment",
+               "Segment every object in a scan's reference view (thesis chapter 3), or the one "
+               "at --seed U,V (chapter 4)",
                SetupSegment);
 
 }  // namespace armeye::cli

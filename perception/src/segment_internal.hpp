@@ -53,6 +53,21 @@ class Gmm {
 
 namespace armeye::segment_detail {
 
+/// The seed-independent features of SceneFeatures (appearance, median-filtered depth, curvature
+/// and least-squares normals, depth gradient, points in the base frame); validates the input and
+/// the parameters (std::invalid_argument). Appends stage timings when `timings` is non-null.
+void ComputeBaseFeatures(const SegmentInput& input, const SegmentParams& params, SceneFeatures* f,
+                         std::vector<std::pair<std::string, double>>* timings);
+
+/// SceneFeatures::texture: the bank on a half-resolution grid projected on the leading principal
+/// components of the pixels where sample_mask (CV_8U, image size; empty = all) is non-zero.
+void ComputeTextureFeature(const cv::Mat& image, const SegmentParams& params,
+                           const cv::Mat& sample_mask, SceneFeatures* f,
+                           std::vector<std::pair<std::string, double>>* timings);
+
+/// PCA box of points (extents from the 1st to the 99th percentile along each axis).
+OrientedBox PcaBox(const std::vector<Eigen::Vector3d>& points);
+
 /// Models, hard constraints and pairwise distances of one seed (3.4, 3.5).
 ObjectProblem BuildObjectProblem(const SceneFeatures& features, const SeedResult& seeds,
                                  int seed_id, const SegmentParams& params);

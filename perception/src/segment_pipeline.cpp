@@ -134,7 +134,10 @@ std::vector<std::pair<std::string, double>> SegmentParamsToKeyValues(const Segme
   return out;
 }
 
-ScenePreparation PrepareScene(const SegmentInput& in, const SegmentParams& params) {
+namespace segment_detail {
+
+void ComputeBaseFeatures(const SegmentInput& in, const SegmentParams& params, SceneFeatures* f,
+                         std::vector<std::pair<std::string, double>>* timings) {
   std::string error;
   if (!params.IsValid(&error)) throw std::invalid_argument(error);
   if (!in.camera.IsValid(&error)) throw std::invalid_argument("segment: camera: " + error);
@@ -146,10 +149,8 @@ ScenePreparation PrepareScene(const SegmentInput& in, const SegmentParams& param
   if (in.depth_m.size() != size || in.depth_m.type() != CV_32F) {
     throw std::invalid_argument("segment: depth must be CV_32F metres of the camera size");
   }
-  ScenePreparation s;
-  SceneFeatures& f = s.features;
   auto t0 = Clock::now();
-  f.depth_m = in.depth_m;
+  f->depth_m = in.depth_m;
   cv::Mat depth_geo = in.depth_m;  // depth for the geometric features (gradient, curvature)
   if (params.depth_median_ksize > 1) {
     cv::Mat filled;
@@ -158,13 +159,48 @@ ScenePreparation PrepareScene(const SegmentInput& in, const SegmentParams& param
     cv::medianBlur(filled, depth_geo, params.depth_median_ksize);
     depth_geo.setTo(std::numeric_limits<float>::quiet_NaN(), filled <= 0);
   }
-  f.appearance = ComputeAppearance(in.image, params.features);
-  s.timings_s.emplace_back("appearance", Since(t0));
+  f->depth_smoothed_m = depth_geo;
+  f->appearance = ComputeAppearance(in.image, params.features);
+  if (timings) timings->emplace_back("appearance", Since(t0));
   t0 = Clock::now();
-  f.curvature = ComputeCurvature(depth_geo, in.camera, params.features, &f.curvature_valid);
-  s.timings_s.emplace_back("curvature", Since(t0));
+  f->curvature =
+      ComputeCurvature(depth_geo, in.camera, params.features, &f->curvature_valid, &f->normals);
+  if (timings) timings->emplace_back("curvature", Since(t0));
   t0 = Clock::now();
-  f.depth_gradient = DepthGradientMagnitude(depth_geo, 1.0f);
+  f->depth_gradient = DepthGradientMagnitude(depth_geo, 1.0f);
+  f->points_base = DepthToPointsBase(in.depth_m, in.camera, in.T_base_camera);
+  if (timings) timings->emplace_back("depth_gradient_points", Since(t0));
+}
+
+void ComputeTextureFeature(const cv::Mat& image, const SegmentParams& params,
+                           const cv::Mat& sample_mask, SceneFeatures* f,
+                           std::vector<std::pair<std::string, double>>* timings) {
+  const auto t0 = Clock::now();
+  // Texture on a half-resolution grid (the responses are smoothed far beyond a pixel anyway),
+  // projected on the leading components of the samples, then brought to full size.
+  const cv::Size size = image.size();
+  const cv::Size half((size.width + 1) / 2, (size.height + 1) / 2);
+  const std::vector<cv::Mat> bank = ComputeTextureBank(image, params.features, half);
+  cv::Mat mask_half;
+  if (sample_mask.empty()) {
+    mask_half = cv::Mat(half, CV_8U, cv::Scalar(255));
+  } else {
+    cv::resize(sample_mask, mask_half, half, 0, 0, cv::INTER_NEAREST);
+  }
+  if (cv::countNonZero(mask_half) < params.texture_dims + 1) mask_half.setTo(255);
+  const cv::Mat tex_half = ProjectTexture(bank, mask_half, params.texture_dims);
+  cv::resize(tex_half, f->texture, size, 0, 0, cv::INTER_LINEAR);
+  if (timings) timings->emplace_back("texture", Since(t0));
+}
+
+}  // namespace segment_detail
+
+ScenePreparation PrepareScene(const SegmentInput& in, const SegmentParams& params) {
+  ScenePreparation s;
+  SceneFeatures& f = s.features;
+  segment_detail::ComputeBaseFeatures(in, params, &f, &s.timings_s);
+  auto t0 = Clock::now();
+  const cv::Size size = in.camera.size();
   cv::Mat valid(size, CV_8U);
   for (int y = 0; y < size.height; ++y) {
     for (int x = 0; x < size.width; ++x) {
@@ -173,19 +209,8 @@ ScenePreparation PrepareScene(const SegmentInput& in, const SegmentParams& param
   }
   s.seeds = DetectSeeds(f.depth_gradient, f.curvature, valid, params);
   s.timings_s.emplace_back("seeds", Since(t0));
+  segment_detail::ComputeTextureFeature(in.image, params, s.seeds.seeds != 0, &f, &s.timings_s);
   t0 = Clock::now();
-  // Texture on a half-resolution grid (the responses are smoothed far beyond a pixel anyway),
-  // projected on the leading components of seed-region samples, then brought to full size.
-  const cv::Size half((size.width + 1) / 2, (size.height + 1) / 2);
-  const std::vector<cv::Mat> bank = ComputeTextureBank(in.image, params.features, half);
-  cv::Mat sample_mask;
-  cv::resize(s.seeds.seeds != 0, sample_mask, half, 0, 0, cv::INTER_NEAREST);
-  if (cv::countNonZero(sample_mask) < params.texture_dims + 1) sample_mask.setTo(255);
-  const cv::Mat tex_half = ProjectTexture(bank, sample_mask, params.texture_dims);
-  cv::resize(tex_half, f.texture, size, 0, 0, cv::INTER_LINEAR);
-  s.timings_s.emplace_back("texture", Since(t0));
-  t0 = Clock::now();
-  f.points_base = DepthToPointsBase(in.depth_m, in.camera, in.T_base_camera);
   for (int id = 1; id <= s.seeds.objects; ++id) {
     s.objects.push_back(segment_detail::BuildObjectProblem(f, s.seeds, id, params));
   }
@@ -193,9 +218,7 @@ ScenePreparation PrepareScene(const SegmentInput& in, const SegmentParams& param
   return s;
 }
 
-namespace {
-
-OrientedBox PcaBox(const std::vector<Eigen::Vector3d>& pts) {
+OrientedBox segment_detail::PcaBox(const std::vector<Eigen::Vector3d>& pts) {
   OrientedBox box;
   if (pts.size() < 3) {
     if (!pts.empty()) box.center_m = pts[0];
@@ -228,8 +251,6 @@ OrientedBox PcaBox(const std::vector<Eigen::Vector3d>& pts) {
   box.center_m = mean + axes.transpose() * ((lo + hi) * 0.5);
   return box;
 }
-
-}  // namespace
 
 SegmentResult Segment(const SegmentInput& input, const SegmentParams& params) {
   const auto t_all = Clock::now();
@@ -320,7 +341,7 @@ SegmentResult Segment(const SegmentInput& input, const SegmentParams& params) {
       for (const auto& p : pts[static_cast<std::size_t>(id)]) m += p;
       o.centroid_base_m = m / o.points;
     }
-    o.box_base = PcaBox(pts[static_cast<std::size_t>(id)]);
+    o.box_base = segment_detail::PcaBox(pts[static_cast<std::size_t>(id)]);
     o.energy = energies[static_cast<std::size_t>(seed_of[i] - 1)];
     r.objects.push_back(o);
   }

@@ -104,7 +104,9 @@ struct SceneFeatures {
   cv::Mat texture;          ///< CV_32FC(texture_dims), full size, PCA of the bank
   cv::Mat curvature;        ///< signed kappa
   cv::Mat curvature_valid;  ///< CV_8U
+  cv::Mat normals;          ///< CV_32FC3 least-squares normals (camera frame, toward the camera)
   cv::Mat depth_m;
+  cv::Mat depth_smoothed_m;  ///< depth after SegmentParams::depth_median_ksize (geometry input)
   cv::Mat depth_gradient;
   cv::Mat points_base;  ///< CV_32FC3 organized, base frame, NaN unknown
 };

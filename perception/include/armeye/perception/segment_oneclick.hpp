@@ -1,0 +1,161 @@
+// One-click object segmentation (thesis chapter 4): an operator or a grasp planner points at one
+// pixel of the reference view and gets that object.
+//
+// Method (4.1-4.4): the seed pixel's 3-D point; object seed = the points within
+// `object_seed_radius_m` of it, background seed = the points in a ring between two spheres around
+// it. Then iterate: region models (Gaussian kernel density estimates of appearance, texture and
+// curvature, and the ellipsoid model of 4.3 fitted by Li and Griffiths' method, ellipsoid.hpp),
+// a learned pseudo-distance per junction type (distance metric learning, dml.hpp, on
+// rho_ij = [appearance, texture, |z_i - z_j|, 1 - |n_i . n_j|] with randomized-Hough normals,
+// normals.hpp), one graph cut (eq. 4.4 pairwise, GridMaxFlow), and the cut becomes the next
+// iteration's regions, until the labels stop changing or the iteration limit. Two failures the
+// thesis reports are detected and recovered: the region collapsing to nothing (figure 4.11) and
+// the region growing without converging (figure 4.12); the result says what happened.
+//
+// Also the baselines on the same single-point initialisation: the chapter-3 energy (models and
+// pairwise term of segment.hpp, one cut) and Bjorkman and Kragic (2010): three labels (object,
+// dominant plane, background), Gaussian position/disparity object model, colour models, Potts
+// smoothness, alpha-expansion graph cuts, iterated.
+//
+// Inputs: SegmentInput (the same as the chapter-3 Segment()), the seed pixel (u, v) and
+// OneClickOptions. Output: OneClickResult (object mask, points, box, learned matrices, iteration
+// history). Pure computation, no I/O; SegmentAtPixel is thread-safe (no shared state). Bad input
+// throws std::invalid_argument with one line naming it: invalid options, image/depth/camera
+// mismatch, a seed outside the image, or no valid depth at (or within 2 px of) the seed.
+#pragma once
+
+#include <array>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "armeye/core/cloud.hpp"
+#include "armeye/perception/dml.hpp"
+#include "armeye/perception/ellipsoid.hpp"
+#include "armeye/perception/normals.hpp"
+#include "armeye/perception/segment.hpp"
+
+namespace armeye {
+
+/// Which energy segments the clicked object.
+enum class OneClickMethod {
+  kChapter4,  ///< thesis chapter 4: KDE + ellipsoid unaries, learned metric, iterated
+  kChapter3,  ///< chapter-3 models and pairwise term (segment.hpp) from the one-click seeds
+  kBk2010     ///< Bjorkman and Kragic (2010): object / dominant plane / background
+};
+
+/// "ch4", "ch3", "bk2010".
+const char* OneClickMethodName(OneClickMethod method);
+/// Parses OneClickMethodName's strings; false for anything else.
+bool ParseOneClickMethod(const std::string& name, OneClickMethod* method);
+
+/// Every parameter of the one-click methods. Distances in metres, image sizes in pixels.
+struct OneClickOptions {
+  OneClickMethod method = OneClickMethod::kChapter4;
+  // --- initialisation, 4.1 (figure 4.1) ---
+  double object_seed_radius_m = 0.015;  ///< object seed: points this close to the seed point
+  double background_inner_m = 0.13;     ///< background seed ring: outside this sphere ...
+  double background_outer_m = 0.18;     ///< ... and inside this one
+  double crop_margin_px = 12;           ///< the work window is the outer sphere's image + this
+  // --- energy, eqs. 4.1 and 4.4 (thesis start values) ---
+  double T = 1.4e-2;
+  double nu = 0.003;
+  int max_iterations = 8;
+  /// Converged when fewer than this share of the window's pixels change label in an iteration.
+  double converged_fraction = 0.002;
+  // --- features ---
+  FeatureOptions features;     ///< appearance, texture bank, least-squares curvature/normals
+  int texture_dims = 3;        ///< leading principal components of the texture bank
+  int depth_median_ksize = 5;  ///< median of the depth before curvature and normals (1 = off)
+  HoughNormalOptions normals;  ///< Boulch-Marlet normals for theta (eq. 4.11)
+  // --- region models, 4.2 and 4.3 ---
+  int kde_bins = 32;                ///< bins per dimension of the binned kernel density estimates
+  double kde_bandwidth_bins = 1.0;  ///< Gaussian kernel sigma in bins
+  int kde_max_samples = 20000;
+  EllipsoidFitOptions ellipsoid;
+  /// Weight of the ellipsoid log-likelihood ratio in the unary (1 = as eq. 4.2 sums them).
+  double ellipsoid_weight = 1.0;
+  int background_window_px = 60;  ///< background models from the background region this close
+  // --- distance metric learning, 4.4 ---
+  DmlOptions dml;
+  int dml_max_triplets = 4000;
+  // --- failure detection and recovery (beyond the thesis) ---
+  /// Collapse (figure 4.11): the cut keeps less than this share of the object seed.
+  double collapse_fraction = 0.5;
+  /// Non-converging growth (figure 4.12): the region grows by more than this factor over
+  /// `growth_window` iterations while still changing, or touches the background ring.
+  double growth_factor = 1.6;
+  int growth_window = 2;
+  // --- chapter-3 baseline ---
+  SegmentParams ch3;  ///< T, nu, models of the chapter-3 energy (band_px is the work window)
+  // --- Bjorkman-Kragic baseline ---
+  int bk_iterations = 5;
+  double bk_smoothness = 2.0;       ///< Potts weight scale, exp(-|colour diff|^2 / beta)
+  double bk_plane_sigma_m = 0.004;  ///< dominant plane inlier noise (RANSAC threshold x 2)
+  int bk_colour_bins = 8;           ///< colour histogram bins per channel
+
+  /// False with a sentence in *error (may be null) when a value is out of range.
+  bool IsValid(std::string* error) const;
+};
+
+/// Why the iteration stopped and what the failure handling did.
+enum class OneClickOutcome {
+  kConverged,          ///< labels stopped changing
+  kIterationLimit,     ///< max_iterations reached while still changing
+  kCollapseRecovered,  ///< collapsed; re-run with the object seed as a hard constraint succeeded
+  kGrowthRecovered,    ///< grew without converging; rolled back to the last stable region
+  kFailed              ///< collapsed and the recovery also produced nothing
+};
+const char* OneClickOutcomeName(OneClickOutcome outcome);
+
+/// One iteration of models + metric -> graph cut -> regions.
+struct OneClickIteration {
+  int iteration = 0;         ///< 1-based
+  int object_px = 0;         ///< object pixels after the cut
+  int changed_px = 0;        ///< pixels whose label changed
+  double energy = 0.0;       ///< eq. 4.1 of the cut
+  double ellipsoid_k = 0.0;  ///< k of the accepted ellipsoid (0 = no ellipsoid)
+  int dml_triplets = 0;
+  int dml_violations = 0;  ///< triplets violating the margin after learning
+  double dml_loss = 0.0;   ///< eq. 4.14 after learning
+  std::string event;       ///< "", "collapse", "growth", "recovered" ...
+  double seconds = 0.0;
+};
+
+struct OneClickResult {
+  OneClickMethod method = OneClickMethod::kChapter4;
+  cv::Mat mask;         ///< CV_8U image size, 255 = the object
+  cv::Mat points_base;  ///< CV_32FC3 organized, base frame, NaN unknown (the whole image)
+  cv::Point seed_px;
+  Eigen::Vector3d seed_point_base_m = Eigen::Vector3d::Zero();
+  cv::Rect window;  ///< work window in the image
+  int pixels = 0;   ///< object pixels
+  int points = 0;   ///< object pixels with valid depth
+  cv::Rect bbox_px;
+  Eigen::Vector3d centroid_base_m = Eigen::Vector3d::Zero();
+  OrientedBox box_base;  ///< PCA box of the object's points, base frame
+  /// Learned matrices (chapter 4): index = JunctionType (convex, concave, undetermined), on the
+  /// normalised rho of eq. 4.10; rho_scale are the normalisers (max of each feature).
+  std::array<Eigen::Matrix4d, 3> metrics{};
+  Eigen::Vector4d rho_scale = Eigen::Vector4d::Ones();
+  Ellipsoid ellipsoid;  ///< last accepted ellipsoid (camera frame), valid = false if none
+  std::vector<OneClickIteration> history;
+  OneClickOutcome outcome = OneClickOutcome::kConverged;
+  bool collapse_detected = false;
+  bool growth_detected = false;
+  std::string message;                                    ///< one sentence on what happened
+  std::vector<std::pair<std::string, double>> timings_s;  ///< stage -> seconds
+  double total_seconds = 0.0;
+};
+
+/// Segments the object seen at pixel (u, v) of `input` with `options.method`. See the header
+/// comment for the contract. The seed's 3-D point is the median of the valid depth in its 5x5
+/// window.
+OneClickResult SegmentAtPixel(const SegmentInput& input, int u, int v,
+                              const OneClickOptions& options);
+
+}  // namespace armeye

@@ -1,0 +1,36 @@
+// Shared pieces of the one-click methods (segment_oneclick.hpp): the work window with its
+// single-point seeds (thesis 4.1) and the baselines' entry points. Internal to armeye_perception.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "armeye/perception/segment.hpp"
+#include "armeye/perception/segment_oneclick.hpp"
+
+namespace armeye::oneclick_detail {
+
+/// The crop of the input around the seed and the single-point initialisation on it.
+struct Window {
+  cv::Rect rect;           ///< in the image
+  SegmentInput input;      ///< the crop (camera with the principal point shifted)
+  SceneFeatures features;  ///< chapter-3 features of the crop (segment_detail::Compute*)
+  cv::Mat points_camera;   ///< CV_32FC3 crop, camera frame, from the median-filtered depth
+  cv::Point seed_px;       ///< in the crop
+  Eigen::Vector3d seed_camera_m = Eigen::Vector3d::Zero();
+  cv::Mat object_seed;      ///< CV_8U crop: 255 = within object_seed_radius_m (seed's component)
+  cv::Mat background_seed;  ///< CV_8U crop: 255 = the ring between the two spheres
+  cv::Mat outside;          ///< CV_8U crop: 255 = beyond the outer sphere (never the object)
+};
+
+/// Keeps the 8-connected components of `mask` (CV_8U) that contain a pixel of `anchor`.
+cv::Mat KeepAnchoredComponents(const cv::Mat& mask, const cv::Mat& anchor);
+
+/// Bjorkman and Kragic (2010) on the window: CV_8U crop mask (255 = object). Appends one history
+/// entry per iteration.
+cv::Mat SegmentBk2010(const Window& w, const OneClickOptions& o,
+                      std::vector<OneClickIteration>* history);
+
+}  // namespace armeye::oneclick_detail

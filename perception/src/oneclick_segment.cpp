@@ -1,0 +1,715 @@
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <stdexcept>
+
+#include <opencv2/imgproc.hpp>
+
+#include "armeye/perception/segment_oneclick.hpp"
+#include "oneclick_internal.hpp"
+#include "oneclick_models.hpp"
+#include "segment_internal.hpp"
+
+namespace armeye {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+constexpr float kEdgeLength[4] = {1.0f, 1.41421356f, 1.0f, 1.41421356f};  // directions 4..7
+constexpr float kMaxUnary = 25.0f;  // -ln likelihood ratio clamp per feature (robust tails)
+
+SegmentParams FeatureParams(const OneClickOptions& o) {
+  SegmentParams p = o.ch3;
+  p.features = o.features;
+  p.texture_dims = o.texture_dims;
+  p.depth_median_ksize = o.depth_median_ksize;
+  return p;
+}
+
+// Median of the valid depth in the 5x5 window of (u, v); NaN when there is none.
+float SeedDepth(const cv::Mat& depth_m, int u, int v) {
+  std::vector<float> z;
+  for (int y = v - 2; y <= v + 2; ++y) {
+    for (int x = u - 2; x <= u + 2; ++x) {
+      if (x < 0 || y < 0 || x >= depth_m.cols || y >= depth_m.rows) continue;
+      const float d = depth_m.at<float>(y, x);
+      if (IsValidDepth(d)) z.push_back(d);
+    }
+  }
+  if (z.empty()) return std::numeric_limits<float>::quiet_NaN();
+  std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(z.size() / 2), z.end());
+  return z[z.size() / 2];
+}
+
+oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const OneClickOptions& o,
+                                   bool texture, std::vector<std::pair<std::string, double>>* t) {
+  using oneclick_detail::Window;
+  const SegmentParams fp = FeatureParams(o);
+  std::string error;
+  if (!in.camera.IsValid(&error)) throw std::invalid_argument("segment: camera: " + error);
+  const cv::Size size = in.camera.size();
+  if (in.depth_m.size() != size || in.depth_m.type() != CV_32F) {
+    throw std::invalid_argument("segment: depth must be CV_32F metres of the camera size");
+  }
+  if (u < 0 || v < 0 || u >= size.width || v >= size.height) {
+    throw std::invalid_argument("segment: seed (" + std::to_string(u) + ", " + std::to_string(v) +
+                                ") is outside the " + std::to_string(size.width) + "x" +
+                                std::to_string(size.height) + " image");
+  }
+  const float z = SeedDepth(in.depth_m, u, v);
+  if (!IsValidDepth(z)) {
+    throw std::invalid_argument("segment: seed (" + std::to_string(u) + ", " + std::to_string(v) +
+                                ") has no valid depth within 2 px");
+  }
+  Window w;
+  const double r_px =
+      std::max(in.camera.fx, in.camera.fy) * o.background_outer_m / z + o.crop_margin_px;
+  const int r = static_cast<int>(std::ceil(r_px));
+  w.rect = cv::Rect(u - r, v - r, 2 * r + 1, 2 * r + 1) & cv::Rect(0, 0, size.width, size.height);
+  w.input.image = in.image(w.rect);
+  w.input.depth_m = in.depth_m(w.rect);
+  w.input.camera = in.camera;
+  w.input.camera.width = w.rect.width;
+  w.input.camera.height = w.rect.height;
+  w.input.camera.cx -= w.rect.x;
+  w.input.camera.cy -= w.rect.y;
+  w.input.T_base_camera = in.T_base_camera;
+  segment_detail::ComputeBaseFeatures(w.input, fp, &w.features, t);
+  w.seed_px = cv::Point(u - w.rect.x, v - w.rect.y);
+  w.seed_camera_m = in.camera.Unproject(Eigen::Vector2d(u, v), z);
+  w.points_camera = DepthToPointsCamera(w.features.depth_smoothed_m, w.input.camera);
+  const cv::Size ws = w.rect.size();
+  w.object_seed = cv::Mat(ws, CV_8U, cv::Scalar(0));
+  w.background_seed = cv::Mat(ws, CV_8U, cv::Scalar(0));
+  w.outside = cv::Mat(ws, CV_8U, cv::Scalar(0));
+  const cv::Mat raw = DepthToPointsCamera(w.input.depth_m, w.input.camera);
+  for (int y = 0; y < ws.height; ++y) {
+    for (int x = 0; x < ws.width; ++x) {
+      const cv::Vec3f p = raw.at<cv::Vec3f>(y, x);
+      if (!std::isfinite(p[2])) continue;
+      const double d = (Eigen::Vector3d(p[0], p[1], p[2]) - w.seed_camera_m).norm();
+      if (d <= o.object_seed_radius_m) {
+        w.object_seed.at<std::uint8_t>(y, x) = 255;
+      } else if (d > o.background_outer_m) {
+        w.outside.at<std::uint8_t>(y, x) = 255;
+      } else if (d >= o.background_inner_m) {
+        w.background_seed.at<std::uint8_t>(y, x) = 255;
+      }
+    }
+  }
+  // The object seed is the part connected to the seed pixel (or its nearest seed pixel).
+  cv::Mat anchor(ws, CV_8U, cv::Scalar(0));
+  cv::circle(anchor, w.seed_px, 2, cv::Scalar(255), -1);
+  cv::Mat kept = oneclick_detail::KeepAnchoredComponents(w.object_seed, anchor);
+  if (cv::countNonZero(kept) > 0) w.object_seed = kept;
+  if (cv::countNonZero(w.object_seed) == 0) {
+    throw std::invalid_argument("segment: seed (" + std::to_string(u) + ", " + std::to_string(v) +
+                                "): no points within the object seed radius");
+  }
+  if (texture) segment_detail::ComputeTextureFeature(w.input.image, fp, {}, &w.features, t);
+  return w;
+}
+
+// ---- chapter 4 ----
+
+struct Ch4Scene {
+  const oneclick_detail::Window* w = nullptr;
+  cv::Mat normals;  // Hough normals, camera frame
+  cv::Mat lab;      // appearance as float channels
+  int ach = 1;
+  int td = 3;
+  int texture_offset_px = 3;
+};
+
+// rho of eq. 4.10 between pixels a and b of the window; texture from patches `off` px beyond
+// each pixel along (a -> b) for neighbours (as the chapter-3 pairwise term), directly otherwise.
+Eigen::Vector4d Rho(const Ch4Scene& s, cv::Point a, cv::Point b, int off) {
+  const SceneFeatures& f = s.w->features;
+  const int W = f.appearance.cols, H = f.appearance.rows;
+  const std::uint8_t* pa = f.appearance.ptr<std::uint8_t>(a.y) + a.x * s.ach;
+  const std::uint8_t* pb = f.appearance.ptr<std::uint8_t>(b.y) + b.x * s.ach;
+  double da = 0;
+  for (int c = 0; c < s.ach; ++c) {
+    const double d = static_cast<double>(pa[c]) - pb[c];
+    da += d * d;
+  }
+  const cv::Point step = b - a;
+  const cv::Point ta(std::clamp(a.x - off * step.x, 0, W - 1),
+                     std::clamp(a.y - off * step.y, 0, H - 1));
+  const cv::Point tb(std::clamp(b.x + off * step.x, 0, W - 1),
+                     std::clamp(b.y + off * step.y, 0, H - 1));
+  const float* xa = f.texture.ptr<float>(ta.y) + ta.x * s.td;
+  const float* xb = f.texture.ptr<float>(tb.y) + tb.x * s.td;
+  double dt = 0;
+  for (int d = 0; d < s.td; ++d) dt += (xa[d] - xb[d]) * (xa[d] - xb[d]);
+  const float za = f.depth_smoothed_m.at<float>(a), zb = f.depth_smoothed_m.at<float>(b);
+  const double dz = IsValidDepth(za) && IsValidDepth(zb) ? std::abs(za - zb) : 0.0;
+  const cv::Vec3f na = s.normals.at<cv::Vec3f>(a), nb = s.normals.at<cv::Vec3f>(b);
+  double th = 0;
+  if (std::isfinite(na[0]) && std::isfinite(nb[0])) {
+    th =
+        NormalAngleCost(Eigen::Vector3d(na[0], na[1], na[2]), Eigen::Vector3d(nb[0], nb[1], nb[2]));
+  }
+  return {std::sqrt(da), std::sqrt(dt), dz, th};
+}
+
+int Junction(const Ch4Scene& s, cv::Point a, cv::Point b) {
+  const cv::Vec3f na = s.normals.at<cv::Vec3f>(a), nb = s.normals.at<cv::Vec3f>(b);
+  const cv::Vec3f pa = s.w->points_camera.at<cv::Vec3f>(a),
+                  pb = s.w->points_camera.at<cv::Vec3f>(b);
+  if (!std::isfinite(na[0]) || !std::isfinite(nb[0]) || !std::isfinite(pa[2]) ||
+      !std::isfinite(pb[2])) {
+    return static_cast<int>(JunctionType::kUndetermined);
+  }
+  // (sin 3 deg)^2: nearly parallel normals of one smooth surface are undetermined.
+  return static_cast<int>(ClassifyJunction(
+      Eigen::Vector3d(pa[0], pa[1], pa[2]), Eigen::Vector3d(na[0], na[1], na[2]),
+      Eigen::Vector3d(pb[0], pb[1], pb[2]), Eigen::Vector3d(nb[0], nb[1], nb[2]), 2.7e-3));
+}
+
+struct Ch4Models {
+  cv::Mat cost_object, cost_background;  // CV_32F window
+  oneclick_detail::EllipsoidModel ellipsoid;
+};
+
+// Unaries (eq. 4.2) from the object region `obj` and background region `bg` (CV_8U).
+Ch4Models BuildUnaries(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
+                       const OneClickOptions& o) {
+  const oneclick_detail::Window& w = *s.w;
+  const SceneFeatures& f = w.features;
+  const cv::Size ws = obj.size();
+  // Ranges shared by both models.
+  float a_lo[3] = {0, 0, 0}, a_hi[3] = {256, 256, 256};
+  float t_lo[3], t_hi[3];
+  for (int d = 0; d < s.td; ++d) {
+    t_lo[d] = std::numeric_limits<float>::max();
+    t_hi[d] = -t_lo[d];
+  }
+  float k_lo[1] = {std::numeric_limits<float>::max()}, k_hi[1] = {-k_lo[0]};
+  for (int y = 0; y < ws.height; ++y) {
+    const float* t = f.texture.ptr<float>(y);
+    for (int x = 0; x < ws.width; ++x) {
+      for (int d = 0; d < s.td; ++d) {
+        t_lo[d] = std::min(t_lo[d], t[x * s.td + d]);
+        t_hi[d] = std::max(t_hi[d], t[x * s.td + d]);
+      }
+      if (f.curvature_valid.at<std::uint8_t>(y, x)) {
+        k_lo[0] = std::min(k_lo[0], f.curvature.at<float>(y, x));
+        k_hi[0] = std::max(k_hi[0], f.curvature.at<float>(y, x));
+      }
+    }
+  }
+  if (!(k_hi[0] > k_lo[0])) {
+    k_lo[0] = -1;
+    k_hi[0] = 1;
+  }
+  const int ab = std::min(o.kde_bins, 32);
+  oneclick_detail::BinnedKde ao(s.ach, ab, a_lo, a_hi), abg(s.ach, ab, a_lo, a_hi);
+  oneclick_detail::BinnedKde to(s.td, ab, t_lo, t_hi), tbg(s.td, ab, t_lo, t_hi);
+  oneclick_detail::BinnedKde ko(1, 2 * o.kde_bins, k_lo, k_hi), kbg(1, 2 * o.kde_bins, k_lo, k_hi);
+  const int n_obj = cv::countNonZero(obj), n_bg = cv::countNonZero(bg);
+  const int stride_o = std::max(1, n_obj / o.kde_max_samples);
+  const int stride_b = std::max(1, n_bg / o.kde_max_samples);
+  int io = 0, ib = 0;
+  std::vector<Eigen::Vector3d> obj_pts, scene_pts;
+  const int scene_stride = std::max(1, ws.area() / 20000);
+  int is = 0;
+  for (int y = 0; y < ws.height; ++y) {
+    const std::uint8_t* mo = obj.ptr<std::uint8_t>(y);
+    const std::uint8_t* mb = bg.ptr<std::uint8_t>(y);
+    for (int x = 0; x < ws.width; ++x) {
+      const float* a = s.lab.ptr<float>(y) + x * s.ach;
+      const float* t = f.texture.ptr<float>(y) + x * s.td;
+      const bool kv = f.curvature_valid.at<std::uint8_t>(y, x) != 0;
+      const float* k = f.curvature.ptr<float>(y) + x;
+      const cv::Vec3f p = w.points_camera.at<cv::Vec3f>(y, x);
+      const bool pv = std::isfinite(p[2]);
+      if (pv && (is++ % scene_stride) == 0) scene_pts.emplace_back(p[0], p[1], p[2]);
+      if (mo[x] && (io++ % stride_o) == 0) {
+        ao.Add(a);
+        to.Add(t);
+        if (kv) ko.Add(k);
+        if (pv) obj_pts.emplace_back(p[0], p[1], p[2]);
+      } else if (mb[x] && (ib++ % stride_b) == 0) {
+        abg.Add(a);
+        tbg.Add(t);
+        if (kv) kbg.Add(k);
+      }
+    }
+  }
+  const double bw = o.kde_bandwidth_bins;
+  ao.Finish(bw);
+  abg.Finish(bw);
+  to.Finish(bw);
+  tbg.Finish(bw);
+  ko.Finish(2 * bw);
+  kbg.Finish(2 * bw);
+  if (obj_pts.size() > 3000) {  // the fit needs a few thousand points at most
+    std::vector<Eigen::Vector3d> sub;
+    const std::size_t st = obj_pts.size() / 3000 + 1;
+    for (std::size_t i = 0; i < obj_pts.size(); i += st) sub.push_back(obj_pts[i]);
+    obj_pts.swap(sub);
+  }
+  Ch4Models m;
+  m.ellipsoid = oneclick_detail::BuildEllipsoidModel(obj_pts, scene_pts, o.ellipsoid);
+  m.cost_object = cv::Mat(ws, CV_32F);
+  m.cost_background = cv::Mat(ws, CV_32F);
+  const bool use_k = ko.samples() > 0 && kbg.samples() > 0;
+  auto clampf = [](float v) { return std::clamp(v, -kMaxUnary, kMaxUnary); };
+  for (int y = 0; y < ws.height; ++y) {
+    for (int x = 0; x < ws.width; ++x) {
+      const float* a = s.lab.ptr<float>(y) + x * s.ach;
+      const float* t = f.texture.ptr<float>(y) + x * s.td;
+      // Each feature contributes its -ln likelihood ratio (object minus background), clamped.
+      float d = clampf(ao.NegLog(a) - abg.NegLog(a)) + clampf(to.NegLog(t) - tbg.NegLog(t));
+      if (use_k && f.curvature_valid.at<std::uint8_t>(y, x)) {
+        const float* k = f.curvature.ptr<float>(y) + x;
+        d += clampf(ko.NegLog(k) - kbg.NegLog(k));
+      }
+      const cv::Vec3f p = w.points_camera.at<cv::Vec3f>(y, x);
+      if (m.ellipsoid.valid && std::isfinite(p[2])) {
+        const double F =
+            m.ellipsoid.sign * m.ellipsoid.ellipsoid.Algebraic(Eigen::Vector3d(p[0], p[1], p[2]));
+        d += static_cast<float>(o.ellipsoid_weight) *
+             clampf(static_cast<float>(m.ellipsoid.NegLogRatio(F)));
+      }
+      m.cost_object.at<float>(y, x) = std::max(d, 0.0f);
+      m.cost_background.at<float>(y, x) = std::max(-d, 0.0f);
+    }
+  }
+  return m;
+}
+
+struct Ch4Metric {
+  DmlResult dml;
+  Eigen::Vector4d scale = Eigen::Vector4d::Ones();
+  int triplets = 0;
+};
+
+// Triplets (4.5): similar = 8-neighbour pairs inside the object region; dissimilar = a point of
+// the background region found by walking radially outward from the object's centroid.
+Ch4Metric LearnPairwise(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
+                        const OneClickOptions& o, const std::array<Eigen::Matrix4d, 3>* init,
+                        std::uint32_t seed) {
+  const cv::Size ws = obj.size();
+  const cv::Moments mom = cv::moments(obj, true);
+  const cv::Point2d c(mom.m10 / std::max(mom.m00, 1.0), mom.m01 / std::max(mom.m00, 1.0));
+  std::vector<std::pair<cv::Point, int>> sim;  // pixel, direction 4..7
+  for (int y = 0; y < ws.height; ++y) {
+    const std::uint8_t* m = obj.ptr<std::uint8_t>(y);
+    for (int x = 0; x < ws.width; ++x) {
+      if (!m[x]) continue;
+      for (int k = 4; k < 8; ++k) {
+        const int nx = x + kGridDx[k], ny = y + kGridDy[k];
+        if (nx < 0 || ny < 0 || nx >= ws.width || ny >= ws.height) continue;
+        if (obj.at<std::uint8_t>(ny, nx)) sim.emplace_back(cv::Point(x, y), k);
+      }
+    }
+  }
+  std::mt19937 rng(seed);
+  std::shuffle(sim.begin(), sim.end(), rng);
+  std::vector<DmlTriplet> triplets;
+  std::vector<std::array<Eigen::Vector4d, 2>> raw;
+  std::uniform_real_distribution<double> ang(0, 2 * M_PI);
+  for (const auto& [p, k] : sim) {
+    if (static_cast<int>(triplets.size()) >= o.dml_max_triplets) break;
+    const cv::Point q(p.x + kGridDx[k], p.y + kGridDy[k]);
+    cv::Point2d d(p.x - c.x, p.y - c.y);
+    double len = std::hypot(d.x, d.y);
+    if (len < 0.5) {
+      const double a = ang(rng);
+      d = {std::cos(a), std::sin(a)};
+      len = 1;
+    }
+    d *= 1.0 / len;
+    cv::Point l(-1, -1);
+    int extra = -1;
+    for (double t = 1; t < ws.width + ws.height; t += 1.0) {
+      const cv::Point r(static_cast<int>(std::lround(p.x + d.x * t)),
+                        static_cast<int>(std::lround(p.y + d.y * t)));
+      if (r.x < 0 || r.y < 0 || r.x >= ws.width || r.y >= ws.height) break;
+      if (extra < 0 && bg.at<std::uint8_t>(r) &&
+          std::isfinite(s.w->points_camera.at<cv::Vec3f>(r)[2])) {
+        extra = 2;  // two pixels past the region's edge, away from mixed boundary pixels
+      }
+      if (extra >= 0 && extra-- == 0) {
+        if (bg.at<std::uint8_t>(r)) l = r;
+        break;
+      }
+    }
+    if (l.x < 0) continue;
+    DmlTriplet t;
+    t.type_similar = Junction(s, p, q);
+    t.type_dissimilar = Junction(s, p, l);
+    raw.push_back({Rho(s, p, q, s.texture_offset_px), Rho(s, p, l, 0)});
+    triplets.push_back(t);
+  }
+  Ch4Metric m;
+  // Normalise each feature to a maximum of 1 over the training pairs (4.5).
+  Eigen::Vector4d mx = Eigen::Vector4d::Zero();
+  for (const auto& r : raw) mx = mx.cwiseMax(r[0]).cwiseMax(r[1]);
+  for (int i = 0; i < 4; ++i) m.scale[i] = mx[i] > 1e-12 ? 1.0 / mx[i] : 0.0;
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    triplets[i].rho_similar = raw[i][0].cwiseProduct(m.scale);
+    triplets[i].rho_dissimilar = raw[i][1].cwiseProduct(m.scale);
+  }
+  m.triplets = static_cast<int>(triplets.size());
+  m.dml = LearnMetric(triplets, o.dml, init);
+  return m;
+}
+
+struct Ch4Cut {
+  cv::Mat mask;
+  double energy = 0;
+};
+
+Ch4Cut CutCh4(const Ch4Scene& s, const Ch4Models& models, const Ch4Metric& metric,
+              const cv::Mat& hard_object, const OneClickOptions& o, GridMaxFlow<float>* solver) {
+  const oneclick_detail::Window& w = *s.w;
+  const cv::Size ws = w.rect.size();
+  ObjectProblem p;
+  p.roi = cv::Rect(0, 0, ws.width, ws.height);
+  p.cost_object = models.cost_object;
+  p.cost_background = models.cost_background;
+  p.hard = cv::Mat(ws, CV_8U, cv::Scalar(0));
+  p.hard.setTo(2, w.background_seed | w.outside);
+  if (!hard_object.empty()) p.hard.setTo(1, hard_object);
+  p.distance = cv::Mat(ws, CV_32FC4, cv::Scalar::all(0));
+  for (int y = 0; y < ws.height; ++y) {
+    cv::Vec4f* out = p.distance.ptr<cv::Vec4f>(y);
+    for (int x = 0; x < ws.width; ++x) {
+      for (int c = 0; c < 4; ++c) {
+        const int k = 4 + c;
+        const int nx = x + kGridDx[k], ny = y + kGridDy[k];
+        if (nx < 0 || ny < 0 || nx >= ws.width || ny >= ws.height) continue;
+        const cv::Point a(x, y), b(nx, ny);
+        const Eigen::Vector4d r = Rho(s, a, b, s.texture_offset_px).cwiseProduct(metric.scale);
+        const Eigen::Matrix4d& L = metric.dml.metrics[static_cast<std::size_t>(Junction(s, a, b))];
+        out[x][c] = static_cast<float>(r.dot(L * r));  // dist^2 of eq. 4.4 (eq. 4.9 squared)
+      }
+    }
+  }
+  Ch4Cut cut;
+  cut.mask = CutObject(p, o.T, o.nu, solver);
+  cut.energy = p.Energy(cut.mask, o.T, o.nu);
+  return cut;
+}
+
+OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o,
+                      OneClickResult r) {
+  auto t0 = Clock::now();
+  Ch4Scene s;
+  s.w = &w;
+  s.normals = HoughNormals(w.points_camera, o.normals);
+  r.timings_s.emplace_back("hough_normals", Since(t0));
+  w.features.appearance.convertTo(s.lab, CV_32F);
+  s.ach = w.features.appearance.channels();
+  s.td = w.features.texture.channels();
+  s.texture_offset_px = o.ch3.texture_offset_px;
+  const cv::Size ws = w.rect.size();
+  const int window_px = ws.area();
+  cv::Mat obj = w.object_seed.clone();
+  cv::Mat bg = w.background_seed.clone();
+  cv::Mat hard_object;  // set once a collapse was recovered
+  GridMaxFlow<float> solver;
+  const std::array<Eigen::Matrix4d, 3>* init = nullptr;
+  std::array<Eigen::Matrix4d, 3> last_metrics{};
+  double t_models = 0, t_dml = 0, t_cut = 0;
+  std::vector<cv::Mat> masks;  // after every iteration
+  const int seed_px = cv::countNonZero(w.object_seed);
+  r.outcome = OneClickOutcome::kIterationLimit;
+  for (int it = 1; it <= o.max_iterations; ++it) {
+    const auto t_it = Clock::now();
+    OneClickIteration h;
+    h.iteration = it;
+    // Background model from the background region near the object (the ring at first).
+    cv::Mat bg_model = bg;
+    if (it > 1 && o.background_window_px > 0) {
+      cv::Mat near;
+      const int k = 2 * o.background_window_px + 1;
+      cv::dilate(obj, near, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+      bg_model = bg & near;
+      if (cv::countNonZero(bg_model) < 50) bg_model = bg;
+    }
+    auto t1 = Clock::now();
+    const Ch4Models models = BuildUnaries(s, obj, bg_model, o);
+    t_models += Since(t1);
+    t1 = Clock::now();
+    const Ch4Metric metric = LearnPairwise(s, obj, bg, o, init, 977u * static_cast<unsigned>(it));
+    t_dml += Since(t1);
+    last_metrics = metric.dml.metrics;
+    init = &last_metrics;
+    r.metrics = metric.dml.metrics;
+    r.rho_scale = metric.scale;
+    if (models.ellipsoid.valid) r.ellipsoid = models.ellipsoid.ellipsoid;
+    h.ellipsoid_k = models.ellipsoid.valid ? models.ellipsoid.ellipsoid.k : 0.0;
+    h.dml_triplets = metric.triplets;
+    h.dml_violations = metric.dml.violations;
+    h.dml_loss = metric.dml.objective;
+    t1 = Clock::now();
+    Ch4Cut cut = CutCh4(s, models, metric, hard_object, o, &solver);
+    cv::Mat mask = oneclick_detail::KeepAnchoredComponents(cut.mask, w.object_seed);
+    // Collapse (figure 4.11): the cut dropped the object seed. Recover by re-cutting with the
+    // object seed as a hard constraint (kept for the remaining iterations).
+    const int kept_seed = cv::countNonZero(mask & w.object_seed);
+    if (kept_seed < o.collapse_fraction * seed_px) {
+      r.collapse_detected = true;
+      h.event = "collapse";
+      hard_object = w.object_seed;
+      cut = CutCh4(s, models, metric, hard_object, o, &solver);
+      mask = oneclick_detail::KeepAnchoredComponents(cut.mask, w.object_seed);
+      h.event += cv::countNonZero(mask) > 0 ? ", recovered (object seed hard)" : ", not recovered";
+    }
+    t_cut += Since(t1);
+    h.energy = cut.energy;
+    h.object_px = cv::countNonZero(mask);
+    h.changed_px = cv::countNonZero(mask != obj);
+    h.seconds = Since(t_it);
+    masks.push_back(mask);
+    // Non-converging growth (figure 4.12): still changing and growing fast after the first
+    // iterations; roll back to the region before the growth started.
+    const int n = static_cast<int>(masks.size());
+    const bool changing = h.changed_px >= o.converged_fraction * window_px;
+    if (changing && n > o.growth_window + 1) {
+      const int before = cv::countNonZero(masks[static_cast<std::size_t>(n - 1 - o.growth_window)]);
+      if (h.object_px > o.growth_factor * std::max(before, 1)) {
+        r.growth_detected = true;
+        h.event += h.event.empty() ? "growth" : ", growth";
+        r.history.push_back(h);
+        obj = masks[static_cast<std::size_t>(n - 1 - o.growth_window)];
+        r.outcome = OneClickOutcome::kGrowthRecovered;
+        break;
+      }
+    }
+    r.history.push_back(h);
+    obj = mask;
+    bg = 255 - mask;
+    bg.setTo(0, w.outside);
+    if (!changing) {
+      r.outcome = OneClickOutcome::kConverged;
+      break;
+    }
+  }
+  if (r.collapse_detected && r.outcome != OneClickOutcome::kGrowthRecovered) {
+    r.outcome =
+        cv::countNonZero(obj) > 0 ? OneClickOutcome::kCollapseRecovered : OneClickOutcome::kFailed;
+  }
+  r.mask = obj;
+  r.timings_s.emplace_back("models", t_models);
+  r.timings_s.emplace_back("dml", t_dml);
+  r.timings_s.emplace_back("edges_and_cuts", t_cut);
+  return r;
+}
+
+// ---- chapter-3 energy from the one-click seeds ----
+
+OneClickResult RunCh3(const oneclick_detail::Window& w, const OneClickOptions& o,
+                      OneClickResult r) {
+  const auto t0 = Clock::now();
+  SeedResult seeds;
+  seeds.seeds = cv::Mat(w.rect.size(), CV_16U, cv::Scalar(0));
+  seeds.seeds.setTo(kBackgroundSeed, w.background_seed | w.outside);
+  seeds.seeds.setTo(1, w.object_seed);
+  seeds.objects = 1;
+  SegmentParams p = FeatureParams(o);
+  p.band_px = std::max(w.rect.width, w.rect.height);  // the window, not a band, bounds the object
+  p.background_window_px = 0;
+  const ObjectProblem problem = segment_detail::BuildObjectProblem(w.features, seeds, 1, p);
+  cv::Mat cut = CutObject(problem, p.T, p.nu, nullptr);
+  cv::Mat mask(w.rect.size(), CV_8U, cv::Scalar(0));
+  cut.copyTo(mask(problem.roi));
+  OneClickIteration h;
+  h.iteration = 1;
+  h.object_px = cv::countNonZero(mask);
+  h.energy = problem.Energy(cut, p.T, p.nu);
+  h.seconds = Since(t0);
+  r.history.push_back(h);
+  r.mask = oneclick_detail::KeepAnchoredComponents(mask, w.object_seed);
+  r.outcome = OneClickOutcome::kConverged;
+  r.timings_s.emplace_back("models_and_cut", Since(t0));
+  return r;
+}
+
+}  // namespace
+
+namespace oneclick_detail {
+
+cv::Mat KeepAnchoredComponents(const cv::Mat& mask, const cv::Mat& anchor) {
+  cv::Mat cc;
+  const int n = cv::connectedComponents(mask, cc, 8, CV_32S);
+  std::vector<std::uint8_t> keep(static_cast<std::size_t>(n), 0);
+  for (int y = 0; y < mask.rows; ++y) {
+    const int* c = cc.ptr<int>(y);
+    const std::uint8_t* a = anchor.ptr<std::uint8_t>(y);
+    for (int x = 0; x < mask.cols; ++x) {
+      if (a[x] && c[x] > 0) keep[static_cast<std::size_t>(c[x])] = 1;
+    }
+  }
+  cv::Mat out(mask.size(), CV_8U, cv::Scalar(0));
+  for (int y = 0; y < mask.rows; ++y) {
+    const int* c = cc.ptr<int>(y);
+    std::uint8_t* o = out.ptr<std::uint8_t>(y);
+    for (int x = 0; x < mask.cols; ++x) o[x] = keep[static_cast<std::size_t>(c[x])] ? 255 : 0;
+  }
+  return out;
+}
+
+}  // namespace oneclick_detail
+
+const char* OneClickMethodName(OneClickMethod m) {
+  switch (m) {
+    case OneClickMethod::kChapter4:
+      return "ch4";
+    case OneClickMethod::kChapter3:
+      return "ch3";
+    case OneClickMethod::kBk2010:
+      return "bk2010";
+  }
+  return "?";
+}
+
+bool ParseOneClickMethod(const std::string& name, OneClickMethod* m) {
+  for (OneClickMethod c :
+       {OneClickMethod::kChapter4, OneClickMethod::kChapter3, OneClickMethod::kBk2010}) {
+    if (name == OneClickMethodName(c)) {
+      *m = c;
+      return true;
+    }
+  }
+  return false;
+}
+
+const char* OneClickOutcomeName(OneClickOutcome o) {
+  switch (o) {
+    case OneClickOutcome::kConverged:
+      return "converged";
+    case OneClickOutcome::kIterationLimit:
+      return "iteration_limit";
+    case OneClickOutcome::kCollapseRecovered:
+      return "collapse_recovered";
+    case OneClickOutcome::kGrowthRecovered:
+      return "growth_recovered";
+    case OneClickOutcome::kFailed:
+      return "failed";
+  }
+  return "?";
+}
+
+bool OneClickOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = "one-click options: " + m;
+    return false;
+  };
+  if (!(object_seed_radius_m > 0)) return fail("object_seed_radius_m must be positive");
+  if (!(background_inner_m > object_seed_radius_m) || !(background_outer_m > background_inner_m) ||
+      !std::isfinite(background_outer_m)) {
+    return fail("need object_seed_radius_m < background_inner_m < background_outer_m");
+  }
+  if (!(crop_margin_px >= 0)) return fail("crop_margin_px must be >= 0");
+  if (!(T > 0) || !(nu > 0) || !std::isfinite(T) || !std::isfinite(nu)) {
+    return fail("T and nu must be positive");
+  }
+  if (max_iterations < 1 || max_iterations > 100) return fail("max_iterations must be in [1, 100]");
+  if (!(converged_fraction >= 0 && converged_fraction < 1)) {
+    return fail("converged_fraction must be in [0, 1)");
+  }
+  if (!features.IsValid(error)) return false;
+  if (texture_dims < 1 || texture_dims > 3) return fail("texture_dims must be in [1, 3]");
+  if (depth_median_ksize != 1 && depth_median_ksize != 3 && depth_median_ksize != 5) {
+    return fail("depth_median_ksize must be 1, 3 or 5");
+  }
+  if (!normals.IsValid(error) || !ellipsoid.IsValid(error) || !dml.IsValid(error)) return false;
+  if (kde_bins < 4 || kde_bins > 128) return fail("kde_bins must be in [4, 128]");
+  if (!(kde_bandwidth_bins >= 0)) return fail("kde_bandwidth_bins must be >= 0");
+  if (kde_max_samples < 100) return fail("kde_max_samples must be >= 100");
+  if (!(ellipsoid_weight >= 0)) return fail("ellipsoid_weight must be >= 0");
+  if (background_window_px < 0) return fail("background_window_px must be >= 0");
+  if (dml_max_triplets < 10) return fail("dml_max_triplets must be >= 10");
+  if (!(collapse_fraction > 0 && collapse_fraction <= 1)) {
+    return fail("collapse_fraction must be in (0, 1]");
+  }
+  if (!(growth_factor > 1) || growth_window < 1) {
+    return fail("growth_factor must be > 1 and growth_window >= 1");
+  }
+  if (!ch3.IsValid(error)) return false;
+  if (bk_iterations < 1 || !(bk_smoothness >= 0) || !(bk_plane_sigma_m > 0) || bk_colour_bins < 2 ||
+      bk_colour_bins > 64) {
+    return fail("bk2010: iterations >= 1, smoothness >= 0, plane sigma > 0, bins in [2, 64]");
+  }
+  return true;
+}
+
+OneClickResult SegmentAtPixel(const SegmentInput& in, int u, int v, const OneClickOptions& o) {
+  const auto t_all = Clock::now();
+  std::string error;
+  if (!o.IsValid(&error)) throw std::invalid_argument(error);
+  if (in.image.size() != in.camera.size() || in.image.depth() != CV_8U ||
+      (in.image.channels() != 1 && in.image.channels() != 3)) {
+    throw std::invalid_argument("segment: image must be 8-bit gray or BGR of the camera size");
+  }
+  OneClickResult r;
+  r.method = o.method;
+  r.seed_px = cv::Point(u, v);
+  const oneclick_detail::Window w =
+      MakeWindow(in, u, v, o, o.method != OneClickMethod::kBk2010, &r.timings_s);
+  r.window = w.rect;
+  r.seed_point_base_m = in.T_base_camera * w.seed_camera_m;
+  switch (o.method) {
+    case OneClickMethod::kChapter4:
+      r = RunCh4(w, o, std::move(r));
+      break;
+    case OneClickMethod::kChapter3:
+      r = RunCh3(w, o, std::move(r));
+      break;
+    case OneClickMethod::kBk2010: {
+      const auto t0 = Clock::now();
+      r.mask = oneclick_detail::SegmentBk2010(w, o, &r.history);
+      r.outcome = OneClickOutcome::kConverged;
+      if (!r.history.empty() &&
+          r.history.back().changed_px >= o.converged_fraction * w.rect.area()) {
+        r.outcome = OneClickOutcome::kIterationLimit;
+      }
+      r.timings_s.emplace_back("bk2010", Since(t0));
+      break;
+    }
+  }
+  // Back to the whole image; the object's points, centroid and box.
+  const auto t0 = Clock::now();
+  cv::Mat full(in.camera.size(), CV_8U, cv::Scalar(0));
+  r.mask.copyTo(full(w.rect));
+  r.mask = full;
+  r.points_base = DepthToPointsBase(in.depth_m, in.camera, in.T_base_camera);
+  std::vector<Eigen::Vector3d> pts;
+  r.pixels = cv::countNonZero(r.mask);
+  r.bbox_px = r.pixels > 0 ? cv::boundingRect(r.mask) : cv::Rect();
+  for (int y = w.rect.y; y < w.rect.y + w.rect.height; ++y) {
+    for (int x = w.rect.x; x < w.rect.x + w.rect.width; ++x) {
+      if (!r.mask.at<std::uint8_t>(y, x)) continue;
+      const cv::Vec3f p = r.points_base.at<cv::Vec3f>(y, x);
+      if (std::isfinite(p[0])) pts.emplace_back(p[0], p[1], p[2]);
+    }
+  }
+  r.points = static_cast<int>(pts.size());
+  if (!pts.empty()) {
+    Eigen::Vector3d m = Eigen::Vector3d::Zero();
+    for (const auto& p : pts) m += p;
+    r.centroid_base_m = m / static_cast<double>(pts.size());
+  }
+  r.box_base = segment_detail::PcaBox(pts);
+  const int iters = static_cast<int>(r.history.size());
+  r.message = std::string(OneClickMethodName(o.method)) + ": " + std::to_string(r.pixels) +
+              " px after " + std::to_string(iters) + " iteration" + (iters == 1 ? "" : "s") + ", " +
+              OneClickOutcomeName(r.outcome);
+  if (r.collapse_detected) r.message += "; the region collapsed and was re-cut with a hard seed";
+  if (r.growth_detected) r.message += "; non-converging growth, rolled back";
+  r.timings_s.emplace_back("object", Since(t0));
+  r.total_seconds = Since(t_all);
+  return r;
+}
+
+}  // namespace armeye
