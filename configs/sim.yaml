@@ -121,7 +121,8 @@ daemon:
   processing:
     depth: fast
     handle: thesis
-    objects: ch3
+    objects: ch3                   # thesis chapter 3: every object
+    object_at_pixel: ch4           # thesis chapter 4: the object at the clicked pixel
     segment_params: segment_params.yaml
 dds:
   frame_id: base_link

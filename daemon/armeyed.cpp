@@ -30,7 +30,7 @@ int RunDaemon(const std::string& config_path, const std::string& state_dir_optio
     config.state_dir = dirs.substr(0, dirs.find(':'));
   }
   for (const std::string& p : config.Problems(AvailableDepthMethods(), AvailableHandleMethods(),
-                                              AvailableObjectMethods())) {
+                                              AvailableObjectMethods(), AvailablePixelMethods())) {
     problems.push_back(p);
   }
   if (!problems.empty()) {

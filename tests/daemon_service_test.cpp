@@ -50,7 +50,7 @@ fs::path WriteConfig(const fs::path& root) {
                         "  arm: {driver: ideal, joints: [j1, j2, j3, j4, j5]}\n"
                         "  acquisition: {source: replay, replay_scan: recorded}\n"
                         "  processing: {depth: ground_truth, handle: ground_truth, "
-                        "objects: ground_truth}\n"
+                        "objects: ground_truth, object_at_pixel: objects}\n"
                         "dds: {frame_id: base_link}\n";
   return cfg;
 }

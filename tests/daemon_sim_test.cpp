@@ -59,7 +59,7 @@ fs::path WriteSimConfig(const fs::path& root, bool gt_depth_for_objects) {
              "segment_params: " + (configs / "segment_params.yaml").string());
   ReplaceAll(&text, "state_dir: /var/lib/armeyed", "state_dir: " + (root / "state").string());
   if (gt_depth_for_objects) {
-    ReplaceAll(&text, "    objects: ch3\n", "    objects: ch3\n    objects_depth: ground_truth\n");
+    ReplaceAll(&text, "\n  processing:\n", "\n  processing:\n    objects_depth: ground_truth\n");
   }
   const fs::path cfg = root / "sim.yaml";
   std::ofstream(cfg) << text;

@@ -149,6 +149,7 @@ DaemonConfig LoadDaemonConfig(const std::filesystem::path& path,
     p.Get("handle", &c.processing.handle, "a string");
     p.Get("objects", &c.processing.objects, "a string");
     p.Get("objects_depth", &c.processing.objects_depth, "a string");
+    p.Get("object_at_pixel", &c.processing.object_at_pixel, "a string");
     std::string params;
     if (p.Get("segment_params", &params, "a path")) {
       c.processing.segment_params = Resolve(base, params);
@@ -169,7 +170,8 @@ DaemonConfig LoadDaemonConfig(const std::filesystem::path& path,
 std::vector<std::string> DaemonConfig::Problems(
     const std::vector<std::string>& available_depth,
     const std::vector<std::string>& available_handle,
-    const std::vector<std::string>& available_objects) const {
+    const std::vector<std::string>& available_objects,
+    const std::vector<std::string>& available_pixel) const {
   std::vector<std::string> p;
   auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
   if (state_dir.empty()) {
@@ -245,6 +247,9 @@ std::vector<std::string> DaemonConfig::Problems(
   method("depth", processing.depth, available_depth);
   method("handle", processing.handle, available_handle);
   method("objects", processing.objects, available_objects);
+  if (!available_pixel.empty()) {
+    method("object_at_pixel", processing.object_at_pixel, available_pixel);
+  }
   if (!processing.objects_depth.empty()) {
     method("objects_depth", processing.objects_depth, available_depth);
   }

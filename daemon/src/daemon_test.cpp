@@ -38,6 +38,7 @@ DaemonConfig TestConfig(const fs::path& root) {
   c.arm.joints = {"j1", "j2", "j3", "j4", "j5"};
   c.acquisition.replay_scan = scan_dir;
   c.processing.depth = c.processing.handle = c.processing.objects = "ground_truth";
+  c.processing.object_at_pixel = "objects";  // the truth's object under the seed
   return c;
 }
 
@@ -132,11 +133,12 @@ TEST(DaemonConfig, RobotSourceNeedsTheRobotArmARobotAndValidViews) {
                          "  acquisition:\n    source: robot\n    views:\n"
                          "      objects: {target: {position_m: [1, 2]}, colour: red}\n"
                          "      pixel: {}\n"
-                         "  processing: {objects_depth: magic, segment_params: nowhere.yaml}\n";
+                         "  processing: {objects_depth: magic, object_at_pixel: magic, "
+                         "segment_params: nowhere.yaml}\n";
   std::vector<std::string> problems;
   const DaemonConfig c = LoadDaemonConfig(file, &problems);
-  for (const std::string& p :
-       c.Problems(AvailableDepthMethods(), AvailableHandleMethods(), AvailableObjectMethods())) {
+  for (const std::string& p : c.Problems(AvailableDepthMethods(), AvailableHandleMethods(),
+                                         AvailableObjectMethods(), AvailablePixelMethods())) {
     problems.push_back(p);
   }
   auto has = [&](const std::string& prefix) {
@@ -154,6 +156,7 @@ TEST(DaemonConfig, RobotSourceNeedsTheRobotArmARobotAndValidViews) {
   EXPECT_TRUE(has("daemon.arm.driver: must be robot exactly when")) << all;
   EXPECT_TRUE(has("daemon.acquisition.source robot: ")) << all;  // no robot sections
   EXPECT_TRUE(has("daemon.processing.objects_depth: 'magic' is not available")) << all;
+  EXPECT_TRUE(has("daemon.processing.object_at_pixel: 'magic' is not available")) << all;
   EXPECT_TRUE(has("daemon.processing.segment_params: ")) << all;
 }
 

@@ -22,6 +22,7 @@
 #include "armeye/perception/handle.hpp"
 #include "armeye/perception/handle_overlay.hpp"
 #include "armeye/perception/segment.hpp"
+#include "armeye/perception/segment_oneclick.hpp"
 
 namespace armeye::daemon {
 namespace {
@@ -130,9 +131,8 @@ Status GroundTruthObjects(const Scan& scan, const cv::Mat&, const PinholeCamera&
   return Status::Ok();
 }
 
-/// Segment (thesis chapter 3) of the reference view with `params`. OBJECT_AT_PIXEL keeps the
-/// segmented object under the seed pixel: the one-click segmentation of thesis chapter 4
-/// (issue 7) plugs in here when it lands.
+/// Segment (thesis chapter 3) of the reference view with `params`. As the OBJECT_AT_PIXEL method
+/// "objects", it keeps the segmented object under the seed pixel.
 ObjectFn Ch3Objects(const SegmentParams& params) {
   return [params](const Scan& scan, const cv::Mat& depth_m, const PinholeCamera& camera,
                   const ScanRequest& request, cv::Mat* labels) {
@@ -203,6 +203,55 @@ const std::map<std::string, HandleFn>& HandleMethods() {
                                                     {"thesis", ThesisHandle}};
   return m;
 }
+const std::map<std::string, ObjectFactory>& ObjectMethods();
+
+/// SegmentAtPixel (thesis chapter 4, or its ch3 / bk2010 baselines) at the request's seed pixel:
+/// label 1 = the object.
+ObjectFn OneClickObject(OneClickOptions options) {
+  return [options](const Scan& scan, const cv::Mat& depth_m, const PinholeCamera& camera,
+                   const ScanRequest& request, cv::Mat* labels) {
+    SegmentInput in;
+    in.image = ReferenceImageOn(scan, camera);
+    in.depth_m = depth_m;
+    in.camera = camera;
+    in.T_base_camera = scan.ref().T_base_camera;
+    const std::string name =
+        std::string("object at pixel (") + OneClickMethodName(options.method) + ")";
+    OneClickResult r;
+    try {
+      r = SegmentAtPixel(in, request.seed_u, request.seed_v, options);
+    } catch (const std::invalid_argument& e) {
+      return Status::Error(name + ": " + e.what());
+    }
+    if (r.outcome == OneClickOutcome::kFailed || r.pixels == 0) {
+      return Status::Error(name + ": " + OneClickOutcomeName(r.outcome) +
+                           (r.message.empty() ? "" : ": " + r.message));
+    }
+    *labels = cv::Mat::zeros(r.mask.size(), CV_16U);
+    labels->setTo(1, r.mask);
+    return Status::Ok();
+  };
+}
+
+const std::map<std::string, ObjectFactory>& PixelMethods() {
+  static const std::map<std::string, ObjectFactory> m = [] {
+    std::map<std::string, ObjectFactory> methods;
+    for (OneClickMethod method :
+         {OneClickMethod::kChapter4, OneClickMethod::kChapter3, OneClickMethod::kBk2010}) {
+      methods[OneClickMethodName(method)] = [method](const ProcessingConfig& c) {
+        OneClickOptions o;
+        o.method = method;
+        o.ch3 = ReadSegmentParamsFile(c.segment_params.string());
+        return OneClickObject(o);
+      };
+    }
+    // The OBJECTS method, keeping its object under the seed.
+    methods["objects"] = [](const ProcessingConfig& c) { return ObjectMethods().at(c.objects)(c); };
+    return methods;
+  }();
+  return m;
+}
+
 const std::map<std::string, ObjectFactory>& ObjectMethods() {
   static const std::map<std::string, ObjectFactory> m = {
       {"ground_truth", [](const ProcessingConfig&) { return ObjectFn(GroundTruthObjects); }},
@@ -222,11 +271,12 @@ std::vector<std::string> Names(const M& m) {
 class StandardProcessing : public ProcessingStep {
  public:
   StandardProcessing(DepthFn depth, DepthFn objects_depth, HandleFn handle, ObjectFn objects,
-                     std::string frame_id)
+                     ObjectFn pixel, std::string frame_id)
       : depth_(std::move(depth)),
         objects_depth_(std::move(objects_depth)),
         handle_(std::move(handle)),
         objects_(std::move(objects)),
+        pixel_(std::move(pixel)),
         frame_id_(std::move(frame_id)) {}
 
   Status Process(const Scan& scan, const ScanRequest& request, const std::filesystem::path& out_dir,
@@ -279,7 +329,10 @@ class StandardProcessing : public ProcessingStep {
                      std::to_string(c.z()) + ") m";
     } else {
       cv::Mat labels;
-      if (Status s = objects_(scan, depth_m, camera, request, &labels); !s) return s;
+      const bool at_pixel = request.mode == static_cast<int>(ScanMode::kObjectAtPixel);
+      if (Status s = (at_pixel ? pixel_ : objects_)(scan, depth_m, camera, request, &labels); !s) {
+        return s;
+      }
       if (labels.type() != CV_16U || labels.size() != scan.camera.size()) {
         return Status::Error("objects: the method returned labels of the wrong size or type");
       }
@@ -314,6 +367,7 @@ class StandardProcessing : public ProcessingStep {
   DepthFn objects_depth_;
   HandleFn handle_;
   ObjectFn objects_;
+  ObjectFn pixel_;
   std::string frame_id_;
 };
 
@@ -327,6 +381,9 @@ std::vector<std::string> AvailableHandleMethods() {
 }
 std::vector<std::string> AvailableObjectMethods() {
   return Names(ObjectMethods());
+}
+std::vector<std::string> AvailablePixelMethods() {
+  return Names(PixelMethods());
 }
 
 std::unique_ptr<ProcessingStep> MakeProcessing(const ProcessingConfig& config,
@@ -351,8 +408,13 @@ std::unique_ptr<ProcessingStep> MakeProcessing(const ProcessingConfig& config,
     throw std::invalid_argument("daemon.processing.objects_depth: unknown method '" +
                                 objects_depth + "'");
   }
+  const auto px = PixelMethods().find(config.object_at_pixel);
+  if (px == PixelMethods().end()) {
+    throw std::invalid_argument("daemon.processing.object_at_pixel: unknown method '" +
+                                config.object_at_pixel + "'");
+  }
   return std::make_unique<StandardProcessing>(d->second, od->second, h->second, o->second(config),
-                                              frame_id);
+                                              px->second(config), frame_id);
 }
 
 OrientedBox PrincipalBox(const std::vector<Eigen::Vector3f>& points_m) {

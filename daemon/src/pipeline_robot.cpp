@@ -116,10 +116,10 @@ class RobotJointBus : public JointBus {
     r_->JoinStopper();
     std::unique_lock<std::mutex> lock(r_->mu);
     if (r_->scanning || r_->stopping) {
-      return Status::Error("robot: a cancelled scan is still stopping; retry");
+      return Status::Error("robot: still stopping after the last fault; retry");
     }
     r_->stop_pending = false;
-    if (r_->robot.started() && !r_->robot.control().fault()) return Status::Ok();
+    if (r_->robot.started() && r_->robot.control().fault().ok()) return Status::Ok();
     r_->StopUnlocked(lock);  // a faulted robot restarts from scratch (the simulated drives too)
     r_->current_view = -1;
     if (Status s = r_->robot.Start(); !s) return Status::Error("robot: " + s.message());

@@ -19,7 +19,7 @@
 //         objects: {scene: <scene.yaml>, target: {position_m: [x, y, z], look_at_m: [x, y, z]},
 //                   direction_base: [x, y, z], scene_placement: {position_m: [...], yaw_deg: a}}
 //     processing: {depth: fast, objects_depth: <depth method>, handle: thesis, objects: ch3,
-//                  segment_params: <params.yaml>}
+//                  object_at_pixel: ch4, segment_params: <params.yaml>}
 //   dds:
 //     domain_id: 0                  # default: $ROS_DOMAIN_ID, else 0
 //     frame_id: base_link           # header.frame_id of everything 3-D
@@ -70,7 +70,10 @@ struct ProcessingConfig {
   std::string depth = "fast";     ///< fast | thesis | ground_truth
   std::string handle = "thesis";  ///< thesis | ground_truth
   std::string objects = "ch3";    ///< ch3 (thesis chapter 3 segmentation) | ground_truth
-  std::string objects_depth;      ///< depth method of OBJECTS / OBJECT_AT_PIXEL; empty = depth
+  /// OBJECT_AT_PIXEL: ch4 (one-click, thesis chapter 4) | ch3 | bk2010 (its baselines from the
+  /// same click) | objects (the OBJECTS method, keeping the object under the seed)
+  std::string object_at_pixel = "ch4";
+  std::string objects_depth;  ///< depth method of OBJECTS / OBJECT_AT_PIXEL; empty = depth
   std::filesystem::path segment_params;  ///< ch3 parameters (params.yaml); empty = defaults
 };
 
@@ -94,7 +97,8 @@ struct DaemonConfig {
   /// got 100"). Empty when valid. `available_*` list the methods built into this binary.
   std::vector<std::string> Problems(const std::vector<std::string>& available_depth,
                                     const std::vector<std::string>& available_handle,
-                                    const std::vector<std::string>& available_objects) const;
+                                    const std::vector<std::string>& available_objects,
+                                    const std::vector<std::string>& available_pixel = {}) const;
 };
 
 /// Reads the daemon: and dds: sections of `path` (both optional; defaults apply). Keys of the

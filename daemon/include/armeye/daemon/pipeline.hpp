@@ -101,6 +101,7 @@ std::vector<std::string> RobotProblems(const DaemonConfig& config);
 std::vector<std::string> AvailableDepthMethods();
 std::vector<std::string> AvailableHandleMethods();
 std::vector<std::string> AvailableObjectMethods();
+std::vector<std::string> AvailablePixelMethods();  ///< daemon.processing.object_at_pixel
 
 /// The processing step for the configured methods. Throws std::invalid_argument naming the key
 /// for a method not in the lists above.
