@@ -6,6 +6,7 @@
 // - an objects request on the tabletop gives a cloud (received over DDS) whose labels agree with
 //   the truth on >= 90 % of the true object points (ground-truth depth for the objects: this
 //   tests the daemon's segmentation path, not the depth method; docs/daemon.md has both);
+// - an object-at-pixel request gives the clicked object (one-click segmentation, ch4);
 // - malformed requests get their error and the daemon keeps serving;
 // - killing the drives mid-scan publishes the fault, aborts the request and keeps the
 //   incomplete scan readable; RECOVER restarts the robot.
@@ -222,6 +223,47 @@ TEST(DaemonSim, ObjectsRequestOnTheTabletopLabelsAtLeast90PercentOfTheTrueObject
   EXPECT_GE(agreement, 0.90);
   EXPECT_TRUE(
       fs::exists(fs::path(objects.json["scan_dir"].get<std::string>()) / "results/overlay.png"));
+
+  double seconds = 0.0;
+  EXPECT_EQ(daemon.SignalAndWait(SIGTERM, 2.0, &seconds), 0);
+}
+
+TEST(DaemonSim, ObjectAtPixelRequestOnTheTabletopGivesTheClickedObject) {
+  armeye::testing::UseLoopbackDds();
+  setenv("ARMEYE_CLI", ARMEYE_CLI, 1);
+  const fs::path root = TempDir("pixel");
+  Child daemon({ARMEYED, "--config", WriteSimConfig(root, true).string()}, root / "armeyed.log");
+
+  // A pixel on the sphere of clutter-1 as configs/sim.yaml's objects view shows it (the test
+  // checks in the saved truth that it is on an object).
+  const int u = 200, v = 290;
+  const fs::path cloud_path = root / "object.ply";
+  const Reply r = Request("pixel " + std::to_string(u) + " " + std::to_string(v) +
+                          " --timeout 45 --id pixel-1 --cloud " + cloud_path.string());
+  ASSERT_EQ(r.exit_code, 0) << r.text << armeye::testing::ReadText(root / "armeyed.log");
+  ASSERT_EQ(r.json["objects"].size(), 1u) << r.text;
+  const armeye::Scan scan = armeye::ReadScan(r.json["scan_dir"].get<std::string>());
+  const std::uint16_t clicked = scan.gt.labels.at<std::uint16_t>(v, u);
+  ASSERT_NE(clicked, 0) << "the seed pixel is on an object in the truth";
+  const int true_pixels = cv::countNonZero(scan.gt.labels == clicked);
+
+  const armeye::PointCloud cloud = armeye::ReadPly(cloud_path);
+  const Eigen::Isometry3d T_camera_base = scan.ref().T_base_camera.inverse();
+  int on_object = 0;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3d p = T_camera_base * cloud.xyz_m[i].cast<double>();
+    const int pu = static_cast<int>(std::lround(scan.camera.fx * p.x() / p.z() + scan.camera.cx));
+    const int pv = static_cast<int>(std::lround(scan.camera.fy * p.y() / p.z() + scan.camera.cy));
+    if (pu >= 0 && pv >= 0 && pu < scan.camera.width && pv < scan.camera.height) {
+      on_object += scan.gt.labels.at<std::uint16_t>(pv, pu) == clicked;
+    }
+  }
+  const double precision = cloud.size() ? static_cast<double>(on_object) / cloud.size() : 0.0;
+  const double recall = static_cast<double>(on_object) / true_pixels;
+  std::cout << "[ measured ] object at pixel (ch4): " << cloud.size() << " points, precision "
+            << precision << ", recall " << recall << ", " << r.json["seconds"] << " s\n";
+  EXPECT_GE(precision, 0.9);
+  EXPECT_GE(recall, 0.9);
 
   double seconds = 0.0;
   EXPECT_EQ(daemon.SignalAndWait(SIGTERM, 2.0, &seconds), 0);
