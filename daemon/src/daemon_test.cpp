@@ -160,6 +160,63 @@ TEST(DaemonConfig, RobotSourceNeedsTheRobotArmARobotAndValidViews) {
   EXPECT_TRUE(has("daemon.processing.segment_params: ")) << all;
 }
 
+/// configs/sim.yaml with in-process ideal joints (no drives process), paths made absolute.
+fs::path IdealRobotConfig(const fs::path& root) {
+  const fs::path configs = fs::path(ARMEYE_SOURCE_DIR) / "configs";
+  std::ifstream in(configs / "sim.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  auto replace = [&](const std::string& from, const std::string& to) {
+    for (auto at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size()))
+      text.replace(at, from.size(), to);
+  };
+  replace("scene: scenes/", "scene: " + (configs / "scenes").string() + "/");
+  replace("segment_params: segment_params.yaml",
+          "segment_params: " + (configs / "segment_params.yaml").string());
+  replace("ideal_joints: false", "ideal_joints: true");
+  const fs::path file = root / "robot.yaml";
+  std::ofstream(file) << text;
+  return file;
+}
+
+TEST(RobotParts, EnableStartsTheRobotReadGivesItsJointsAndDisableStopsItBesideTheCaller) {
+  const fs::path root = TempDir("robotparts");
+  std::vector<std::string> problems;
+  const DaemonConfig c = LoadDaemonConfig(IdealRobotConfig(root), &problems);
+  ASSERT_TRUE(problems.empty()) << problems.front();
+  RobotParts parts = MakeRobotParts(c, "");
+  ASSERT_TRUE(parts.arm && parts.acquisition);
+  EXPECT_EQ(parts.acquisition->ImageSize(), (std::pair<int, int>{656, 491}));
+  ASSERT_EQ(parts.arm->size(), 5u);
+  EXPECT_EQ(parts.arm->names()[0], "waist");
+  std::vector<JointState> joints;
+  ASSERT_TRUE(parts.arm->Open().ok());
+  ASSERT_TRUE(parts.arm->Read(&joints).ok());
+  EXPECT_TRUE(joints.empty()) << "no readings before the robot runs";
+  EXPECT_FALSE(parts.arm->Write(std::vector<double>(5, 0.0)).ok());
+
+  for (int round = 0; round < 2; ++round) {  // the second round is RECOVER's restart
+    const Status enabled = parts.arm->Enable();
+    ASSERT_TRUE(enabled.ok()) << enabled.message();
+    const auto deadline = Clock::now() + std::chrono::seconds(5);
+    do {
+      ASSERT_TRUE(parts.arm->Read(&joints).ok());
+    } while (joints.empty() && Clock::now() < deadline);
+    ASSERT_EQ(joints.size(), 5u);
+    EXPECT_TRUE(joints[0].enabled);
+    EXPECT_GT(joints[0].stamp_ns, 0);
+    EXPECT_TRUE(parts.arm->Disable().ok());
+    ASSERT_TRUE(parts.arm->Read(&joints).ok());  // stopping or stopped: nothing to read
+    EXPECT_TRUE(joints.empty());
+  }
+  ScanRequest r;
+  r.request_id = "stopped";
+  std::atomic<bool> cancel{false};
+  const Status scan = parts.acquisition->Acquire(r, root / "scan", cancel);
+  EXPECT_FALSE(scan.ok());
+  EXPECT_NE(scan.message().find("not running"), std::string::npos) << scan.message();
+  parts.arm->Close();
+}
+
 TEST(DaemonConfig, EveryProblemIsOneLineNamingItsKey) {
   const fs::path root = TempDir("config");
   const fs::path file = root / "bad.yaml";
