@@ -17,10 +17,14 @@ option(ARMEYE_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; instrument
 add_compile_options(-Wall -Wextra -Werror)
 if(ARMEYE_SANITIZE)
   # GCC 12 reports false -Wmaybe-uninitialized in libstdc++ (std::regex, std::function) and
-  # Eigen when instrumented; the release build keeps the warning as an error.
+  # Eigen when instrumented, and under TSan false -Warray-bounds in std::vector's insert; the
+  # release build keeps both warnings as errors.
   add_compile_options(-fsanitize=${ARMEYE_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     add_compile_options(-Wno-maybe-uninitialized)
+    if(ARMEYE_SANITIZE MATCHES "thread")
+      add_compile_options(-Wno-array-bounds)
+    endif()
   endif()
   add_link_options(-fsanitize=${ARMEYE_SANITIZE})
 endif()

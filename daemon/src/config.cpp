@@ -9,6 +9,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "armeye/core/text.hpp"
 #include "armeye/daemon/pipeline.hpp"
 #include "armeye/io/segment_params_io.hpp"
 
@@ -56,7 +57,7 @@ class Section {
     if (!node_ || !node_.IsMap()) return;
     for (const auto& kv : node_) {
       const std::string k = kv.first.as<std::string>();
-      if (!known_.count(k)) problems_->push_back(prefix_ + "." + k + ": unknown key");
+      if (!known_.count(k)) problems_->push_back(OneLine(prefix_ + "." + k + ": unknown key"));
     }
   }
 
@@ -83,7 +84,7 @@ DaemonConfig LoadDaemonConfig(const std::filesystem::path& path,
     try {
       root = YAML::Load(in);
     } catch (const YAML::Exception& e) {
-      throw std::runtime_error(path.string() + ": not valid YAML: " + e.what());
+      throw std::runtime_error(path.string() + ": not valid YAML: " + OneLine(e.what()));
     }
   }
   if (root && !root.IsMap() && !root.IsNull()) {

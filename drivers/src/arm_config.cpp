@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "armeye/core/geometry.hpp"
+#include "armeye/core/text.hpp"
 #include "armeye/drivers/arm.hpp"
 
 namespace armeye {
@@ -20,7 +21,7 @@ class Reader {
   explicit Reader(std::string file) : file_(std::move(file)) {}
 
   void Problem(const std::string& key, const std::string& what) {
-    problems_.push_back(key + ": " + what);
+    problems_.push_back(OneLine(key + ": " + what));
   }
   bool ok() const { return problems_.empty(); }
   void ThrowIfProblems() const {
@@ -162,7 +163,7 @@ YAML::Node LoadYaml(const std::filesystem::path& file) {
     throw std::runtime_error(file.string() + ": cannot read the configuration file");
   } catch (const YAML::Exception& e) {
     std::ostringstream s;
-    s << file.string() << ": line " << e.mark.line + 1 << ": " << e.msg;
+    s << file.string() << ": line " << e.mark.line + 1 << ": " << OneLine(e.msg);
     throw std::runtime_error(s.str());
   }
 }

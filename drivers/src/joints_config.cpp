@@ -2,6 +2,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "armeye/core/text.hpp"
+
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -151,10 +153,16 @@ bool ParseSimFaultType(const std::string& text, SimFault::Type* type) {
 ConfigError::ConfigError(const std::string& source, std::vector<std::string> problems)
     : std::runtime_error([&] {
         std::string s;
-        for (const std::string& p : problems) s += (s.empty() ? "" : "\n") + source + ": " + p;
+        for (const std::string& p : problems) {
+          if (!s.empty()) s += '\n';
+          s += OneLine(source + ": " + p);
+        }
         return s;
       }()),
-      problems_(std::move(problems)) {}
+      problems_([&] {
+        for (std::string& p : problems) p = OneLine(p);
+        return std::move(problems);
+      }()) {}
 
 std::vector<std::size_t> BusConfig::JointsOn(JointConfig::Bus bus) const {
   std::vector<std::size_t> out;
@@ -460,7 +468,7 @@ BusConfig LoadBusConfig(const std::string& path) {
     throw std::runtime_error(path + ": cannot read the configuration file");
   } catch (const YAML::Exception& e) {
     throw std::runtime_error(path + ": YAML error at line " + std::to_string(e.mark.line + 1) +
-                             ": " + e.msg);
+                             ": " + OneLine(e.msg));
   }
   return Finish(root, path);
 }
@@ -471,7 +479,7 @@ BusConfig LoadBusConfigFromString(const std::string& yaml, const std::string& so
     root = YAML::Load(yaml);
   } catch (const YAML::Exception& e) {
     throw std::runtime_error(source + ": YAML error at line " + std::to_string(e.mark.line + 1) +
-                             ": " + e.msg);
+                             ": " + OneLine(e.msg));
   }
   return Finish(root, source);
 }

@@ -107,7 +107,7 @@ Status SimDrivesProcess::Start(const std::string& config_path, const Options& op
   }
   std::vector<std::string> args = {"armeye",    "sim",          "drives",
                                    "--config",  config_path,    "--can-interface",
-                                   can,         "--modbus-tcp", "127.0.0.1:0",
+                                   can,         "--modbus-tcp", options.modbus_tcp,
                                    "--control", control,        "--ready-fd",
                                    "3",         "--seed",       std::to_string(options.seed)};
   std::vector<char*> argv;

@@ -66,7 +66,9 @@ class RtuServo {
       }
       if (silent || Crc16(req, need - 2) != (req[need - 2] | (req[need - 1] << 8))) continue;
       const int addr = (req[2] << 8) | req[3], count = (req[4] << 8) | req[5];
-      std::vector<std::uint8_t> rsp = {req[0], req[1]};
+      std::vector<std::uint8_t> rsp;  // element-wise: GCC 12 under TSan misreads range copies
+      rsp.push_back(req[0]);
+      rsp.push_back(req[1]);
       if (req[1] == 0x03) {
         rsp.push_back(static_cast<std::uint8_t>(2 * count));
         for (int i = 0; i < count; ++i) {
@@ -78,7 +80,7 @@ class RtuServo {
         rsp.push_back(0);  // e-stop released
       } else if (req[1] == 0x10) {
         for (int i = 0; i < count; ++i) regs[addr + i] = (req[7 + 2 * i] << 8) | req[8 + 2 * i];
-        rsp.insert(rsp.end(), req.begin() + 2, req.begin() + 6);
+        for (std::size_t k = 2; k < 6; ++k) rsp.push_back(req[k]);
         // Enabling makes the status word report enabled.
         regs[3] = (regs[0] & 1) ? 0x0003 : 0x0001;
       }

@@ -9,6 +9,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "armeye/core/geometry.hpp"
+#include "armeye/core/text.hpp"
 #include "armeye/io/image_io.hpp"
 #include "armeye/io/json.hpp"
 
@@ -90,7 +91,7 @@ Scan ReadScan(const fs::path& path, const ScanReadOptions& options) {
   try {
     root = YAML::LoadFile(yaml_path.string());
   } catch (const YAML::Exception& e) {
-    throw ScanError(yaml_path.string() + ": invalid YAML: " + e.msg + " (line " +
+    throw ScanError(yaml_path.string() + ": invalid YAML: " + OneLine(e.msg) + " (line " +
                     std::to_string(e.mark.line + 1) + ")");
   }
   if (!root.IsMap()) throw ScanError(yaml_path.string() + ": expected a YAML mapping");

@@ -95,11 +95,19 @@ std::vector<ViewGeometry> Geometry(const PreparedScan& p, const Level& level,
   return g;
 }
 
+// The loader's ifunc resolver of target_clones runs before ThreadSanitizer's runtime is up and
+// crashes an instrumented process at start; a TSan build takes the baseline ISA only.
+#if defined(__SANITIZE_THREAD__)
+#define ARMEYE_POPCNT_CLONES
+#else
+#define ARMEYE_POPCNT_CLONES __attribute__((target_clones("popcnt", "default")))
+#endif
+
 /// The rows [y0, y1) of SweepCosts. Compiled for popcnt as well as the baseline ISA; the
 /// loader picks the version the CPU supports.
-__attribute__((target_clones("popcnt", "default"))) void SweepRows(
-    const CensusImage& ref, const std::vector<ViewGeometry>& views, const cv::Mat& base, float rho0,
-    float step, int D, int best_k, int y0, int y1, std::uint16_t* C) {
+ARMEYE_POPCNT_CLONES void SweepRows(const CensusImage& ref, const std::vector<ViewGeometry>& views,
+                                    const cv::Mat& base, float rho0, float step, int D, int best_k,
+                                    int y0, int y1, std::uint16_t* C) {
   const int W = ref.width;
   const int V = static_cast<int>(views.size());
   std::vector<std::uint8_t> cost(static_cast<std::size_t>(D) * V);  // [k][v], 255 = unseen

@@ -35,6 +35,9 @@ class SimDrivesProcess {
     /// Directory for the sockets; empty = a fresh directory under $TMPDIR (or /tmp), removed
     /// when the process is stopped.
     std::string run_dir;
+    /// Modbus TCP endpoint; port 0 = a free one. A restarted process passes the port its
+    /// predecessor had, so that the clients' configuration stays valid.
+    std::string modbus_tcp = "127.0.0.1:0";
     int ready_timeout_ms = 5000;
     std::uint64_t seed = 1;
   };

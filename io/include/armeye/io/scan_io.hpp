@@ -13,14 +13,15 @@
 #include <string>
 
 #include "armeye/core/scan.hpp"
+#include "armeye/core/text.hpp"
 
 namespace armeye {
 
 /// Thrown for any unreadable or inconsistent scan. what() is one line:
-/// "<file>: <key or frame>: <problem>".
+/// "<file>: <key or frame>: <problem>" (control characters quoted from the input are escaped).
 class ScanError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit ScanError(const std::string& what) : std::runtime_error(OneLine(what)) {}
 };
 
 struct ScanReadOptions {

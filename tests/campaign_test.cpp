@@ -1,0 +1,55 @@
+// The fault campaign (armeye sim campaign) end to end: the simulated drives, armeyed on them over
+// loopback DDS, and a short campaign whose seed-chosen runs include drive faults mid-scan, a
+// killed drive process, malformed requests and DDS readers joining and leaving. Every check of
+// the campaign must hold. The bus timeouts are widened as in daemon_sim_test (a loaded 2-core CI
+// host otherwise starves the 20 ms Modbus timeout); the campaign measures detection against
+// whatever the configuration says.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "cli_runner.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+nlohmann::json RunCampaign(const std::string& scenarios, int runs, const fs::path& work) {
+  armeye::testing::UseLoopbackDds();
+  fs::remove_all(work);
+  const std::string args =
+      "sim campaign --config " +
+      armeye::testing::Quote(fs::path(ARMEYE_SOURCE_DIR) / "configs/sim.yaml") + " --runs " +
+      std::to_string(runs) + " --seed 7 --scenarios " + scenarios + " --request-timeout 90" +
+      " --work-dir " + armeye::testing::Quote(work) + " --json";
+  const armeye::testing::CliResult r = armeye::testing::RunCli(args);
+  EXPECT_TRUE(r.exit_code == 0 || r.exit_code == 2) << r.err;
+  if (r.out.empty()) return nullptr;
+  return nlohmann::json::parse(r.out);
+}
+
+TEST(SimCampaign, DriveFaultsMidScanAreReportedStoppedAndRecoveredWithoutLosingTheScan) {
+  const fs::path work = fs::temp_directory_path() / ("armeye_campaign_" + std::to_string(getpid()));
+  const nlohmann::json j = RunCampaign("silent_heartbeat,malformed,dds_churn", 3, work);
+  ASSERT_FALSE(j.is_null());
+  std::cout << "[ measured ] " << j.dump() << "\n";
+  EXPECT_EQ(j["runs"], 3);
+  EXPECT_EQ(j["faults_injected"], 1);
+  EXPECT_EQ(j["malformed_rejected"], 4);
+  EXPECT_GT(j["dds_readers_joined"], 0);
+  EXPECT_EQ(j["crashes"], 0);
+  EXPECT_EQ(j["hangs"], 0);
+  EXPECT_EQ(j["lost_scans"], 0);
+  EXPECT_EQ(j["faults_reported"], j["faults_injected"]);
+  EXPECT_EQ(j["recovered"], j["faults_injected"]);
+  EXPECT_TRUE(j["failures"].empty()) << j["failures"].dump(2);
+  fs::remove_all(work);
+}
+
+TEST(SimCampaign, RefusesAConfigurationItCannotRead) {
+  const armeye::testing::CliResult r =
+      armeye::testing::RunCli("sim campaign --config /nonexistent/sim.yaml --runs 1");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("/nonexistent/sim.yaml"), std::string::npos) << r.err;
+}
+
+}  // namespace
