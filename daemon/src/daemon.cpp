@@ -416,7 +416,7 @@ ScanResult Daemon::RunJob(const Job& job) {
 
 void Daemon::Cycle() {
   const auto now = Clock::now();
-  period_max_s_ = std::max(period_max_s_, Seconds(now - last_cycle_));
+  period_max_s_ = std::max(period_max_s_.load(), Seconds(now - last_cycle_));
   last_cycle_ = now;
   const LifecycleState s = state();
   if (parts_.arm && s != LifecycleState::kUnconfigured && s != LifecycleState::kFinalized) {

@@ -42,7 +42,11 @@ class RtuServo {
     std::lock_guard<std::mutex> l(mu_);
     return requests_;
   }
-  std::uint16_t regs[16] = {};
+  /// Sets a holding register (under the lock the server answers under).
+  void Set(int address, std::uint16_t value) {
+    std::lock_guard<std::mutex> l(mu_);
+    regs[address] = value;
+  }
   std::atomic<bool> silent{false};
 
  private:
@@ -60,10 +64,8 @@ class RtuServo {
       if (in.size() < need) continue;
       std::vector<std::uint8_t> req(in.begin(), in.begin() + need);
       in.erase(in.begin(), in.begin() + need);
-      {
-        std::lock_guard<std::mutex> l(mu_);
-        requests_.push_back(req);
-      }
+      std::unique_lock<std::mutex> lock(mu_);
+      requests_.push_back(req);
       if (silent || Crc16(req, need - 2) != (req[need - 2] | (req[need - 1] << 8))) continue;
       const int addr = (req[2] << 8) | req[3], count = (req[4] << 8) | req[5];
       std::vector<std::uint8_t> rsp;  // element-wise: GCC 12 under TSan misreads range copies
@@ -85,12 +87,14 @@ class RtuServo {
         regs[3] = (regs[0] & 1) ? 0x0003 : 0x0001;
       }
       AppendCrc(&rsp);
+      lock.unlock();
       if (write(fd_, rsp.data(), rsp.size()) != static_cast<ssize_t>(rsp.size())) return;
     }
   }
   int fd_;
   std::atomic<bool> stop_{false};
   std::mutex mu_;
+  std::uint16_t regs[16] = {};  ///< guarded by mu_
   std::vector<std::vector<std::uint8_t>> requests_;
   std::thread thread_;
 };
@@ -131,9 +135,9 @@ class ModbusRtu : public ::testing::Test {
 
 TEST_F(ModbusRtu, SendsExactFramesAndDecodesLittleEndianWords) {
   // Position -2 counts in little word order: low word 0xFFFE first, then 0xFFFF.
-  servo_->regs[3] = 0x0001;
-  servo_->regs[4] = 0xFFFE;
-  servo_->regs[5] = 0xFFFF;
+  servo_->Set(3, 0x0001);
+  servo_->Set(4, 0xFFFE);
+  servo_->Set(5, 0xFFFF);
   ModbusJointBus bus(config_, {joint_});
   const Status o = bus.Open();
   ASSERT_TRUE(o.ok()) << o.message();

@@ -3,7 +3,8 @@
 # seed inputs are corpus/<name>/ and every input that ever crashed it is kept in
 # regressions/<name>/ (run first, on every smoke run).
 #
-# CTest runs each target for ARMEYE_FUZZ_SMOKE_SECONDS (the CI smoke run); a longer run:
+# CTest runs each target for ARMEYE_FUZZ_SMOKE_SECONDS with a fixed seed (the CI smoke run, the
+# same inputs every time); a longer run:
 #   build/fuzz/tests/fuzz/fuzz_can_frames -max_total_time=600 build/fuzz/tests/fuzz/work/can_frames \
 #     tests/fuzz/corpus/can_frames tests/fuzz/regressions/can_frames
 set(ARMEYE_FUZZ_SMOKE_SECONDS 10 CACHE STRING "Seconds each fuzz target runs under CTest")
@@ -35,7 +36,7 @@ foreach(source ${fuzz_sources})
   endforeach()
   add_test(NAME fuzz_smoke.${name}
            COMMAND ${target} -max_total_time=${ARMEYE_FUZZ_SMOKE_SECONDS} -rss_limit_mb=2048
-                   -timeout=10 -print_final_stats=1 -artifact_prefix=${findings}/ ${dirs})
+                   -timeout=10 -seed=1 -print_final_stats=1 -artifact_prefix=${findings}/ ${dirs})
   set_tests_properties(fuzz_smoke.${name} PROPERTIES LABELS fuzz TIMEOUT 300)
 endforeach()
 

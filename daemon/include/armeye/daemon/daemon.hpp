@@ -109,7 +109,9 @@ class Daemon {
 
   std::uint64_t published_version_ = ~0ull;
   std::chrono::steady_clock::time_point last_status_, last_joints_, last_cycle_;
-  double period_max_s_ = 0.0;
+  /// Longest control period since the last status; written by the control loop, read by
+  /// status() from any thread (found by TSan: it was a plain double).
+  std::atomic<double> period_max_s_{0.0};
   std::vector<JointState> joint_buffer_;
 };
 
