@@ -250,7 +250,8 @@ void SetupSegment(CLI::App& app, Run& run) {
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(
       "With --seed: labels.png (uint16, 1 = the object), overlay.png (seed cross, work window), "
-      "object_1.ply and object.json (box, learned matrices, iteration history, outcome).\n"
+      "object_1.ply, object.json (box, learned matrices, iteration history, outcome) and, for "
+      "ch4, unary_llr.png (last unaries' log-likelihood ratio, object likelier = bright).\n"
       "Without: writes labels.png (uint16, 0 = background, 1..N), overlay.png, seeds.png (object "
       "seeds in "
       "colour, background seed grey, boundaries white), object_<id>.ply (base frame; camera frame "
@@ -323,6 +324,11 @@ void SetupSegment(CLI::App& app, Run& run) {
       labels.setTo(1, r.mask);
       WriteImage(out / "labels.png", labels);
       WriteImage(out / "overlay.png", OneClickOverlay(in.image, r));
+      if (!r.unary_llr.empty()) {  // figure 4.3: object likelier = bright
+        cv::Mat llr8;
+        cv::Mat(-r.unary_llr).convertTo(llr8, CV_8U, 255.0 / 20.0, 127.5);
+        WriteImage(out / "unary_llr.png", llr8);
+      }
       WritePly(out / "object_1.ply", OrganizedToCloud(r.points_base, ToBgr(in.image), {}, r.mask));
       nlohmann::json j = OneClickJson(r);
       j["scan"] = name;

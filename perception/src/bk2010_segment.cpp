@@ -292,7 +292,7 @@ cv::Mat SegmentBk2010(const Window& w, const OneClickOptions& o,
     double energy = 0;
     for (int i = 0; i < n; ++i) {
       const auto si = static_cast<std::size_t>(i);
-      changed += label[si] != before[si];
+      changed += (label[si] == kObject) != (before[si] == kObject);
       obj_px += label[si] == kObject;
       energy += cost[si * 3 + static_cast<std::size_t>(label[si])];
     }
@@ -312,7 +312,7 @@ cv::Mat SegmentBk2010(const Window& w, const OneClickOptions& o,
     h.changed_px = changed;
     h.energy = energy;
     if (history) history->push_back(h);
-    if (changed < o.converged_fraction * n) break;
+    if (changed < o.converged_fraction * std::max(obj_px, 1)) break;
   }
   cv::Mat mask(ws, CV_8U, cv::Scalar(0));
   for (int y = 0; y < ws.height; ++y) {

@@ -24,13 +24,14 @@ bool HoughNormalOptions::IsValid(std::string* error) const {
   return true;
 }
 
-cv::Mat HoughNormals(const cv::Mat& points, const HoughNormalOptions& o, cv::Rect window) {
+cv::Mat HoughNormals(const cv::Mat& points, const HoughNormalOptions& o, const cv::Mat& mask) {
   std::string error;
   if (!o.IsValid(&error)) throw std::invalid_argument(error);
   if (points.type() != CV_32FC3)
     throw std::invalid_argument("hough normals: points must be CV_32FC3");
-  const cv::Rect all(0, 0, points.cols, points.rows);
-  window = window.area() > 0 ? (window & all) : all;
+  if (!mask.empty() && (mask.size() != points.size() || mask.type() != CV_8U)) {
+    throw std::invalid_argument("hough normals: mask must be CV_8U of the points' size");
+  }
   const float nan = std::numeric_limits<float>::quiet_NaN();
   cv::Mat normals(points.size(), CV_32FC3, cv::Scalar::all(nan));
   const int r = o.half_window_px;
@@ -45,8 +46,9 @@ cv::Mat HoughNormals(const cv::Mat& points, const HoughNormalOptions& o, cv::Rec
   std::vector<cv::Vec3f> nbr;
   std::mt19937 rng(o.seed);
   const float scale = static_cast<float>(nb_side) / 4.0f;  // projected disk radius 2
-  for (int y = window.y; y < window.y + window.height; ++y) {
-    for (int x = window.x; x < window.x + window.width; ++x) {
+  for (int y = 0; y < points.rows; ++y) {
+    for (int x = 0; x < points.cols; ++x) {
+      if (!mask.empty() && !mask.at<std::uint8_t>(y, x)) continue;
       const cv::Vec3f p0 = points.at<cv::Vec3f>(y, x);
       if (!std::isfinite(p0[2])) continue;
       nbr.clear();

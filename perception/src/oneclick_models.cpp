@@ -86,7 +86,7 @@ double EllipsoidModel::NegLogRatio(double f) const {
 
 EllipsoidModel BuildEllipsoidModel(const std::vector<Eigen::Vector3d>& object_points,
                                    const std::vector<Eigen::Vector3d>& scene_points,
-                                   const EllipsoidFitOptions& options) {
+                                   const EllipsoidFitOptions& options, double min_sigma_fraction) {
   EllipsoidModel m;
   m.ellipsoid = FitEllipsoid(object_points, options);
   if (!m.ellipsoid.valid || scene_points.empty()) return m;
@@ -111,9 +111,12 @@ EllipsoidModel BuildEllipsoidModel(const std::vector<Eigen::Vector3d>& object_po
       ++n;
     }
   }
-  // sigma_al: spread of the object points outside (zero-mean); with none outside, a tenth of the
-  // inside range keeps the model finite.
-  m.sigma_al = n > 0 ? std::sqrt(s2 / n) : 0.1 * std::abs(m.min_f);
+  // sigma_al: spread of the object points outside (zero-mean), at least min_sigma_fraction of
+  // |min F|: for a sphere of radius r, F / |min F| ~ 2 t / r at a distance t outside, so a
+  // fraction b lets the object extend by about b r / 2 per iteration instead of freezing it to
+  // the current region.
+  m.sigma_al = n > 0 ? std::sqrt(s2 / n) : 0.0;
+  m.sigma_al = std::max(m.sigma_al, min_sigma_fraction * std::abs(m.min_f));
   m.valid = m.sigma_al > 0 && m.min_f < 0 && m.max_f > 0;
   return m;
 }

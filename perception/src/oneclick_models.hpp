@@ -46,9 +46,10 @@ struct EllipsoidModel {
 };
 
 /// Builds the model: ellipsoid fitted to `object_points`, F evaluated on `scene_points` (which
-/// set min F and max F and the sign). valid = false when the fit fails.
+/// set min F and max F and the sign); sigma_al >= min_sigma_fraction |min F|. valid = false when
+/// the fit fails.
 EllipsoidModel BuildEllipsoidModel(const std::vector<Eigen::Vector3d>& object_points,
                                    const std::vector<Eigen::Vector3d>& scene_points,
-                                   const EllipsoidFitOptions& options);
+                                   const EllipsoidFitOptions& options, double min_sigma_fraction);
 
 }  // namespace armeye::oneclick_detail

@@ -21,7 +21,6 @@ double Since(Clock::time_point t0) {
 }
 
 constexpr float kEdgeLength[4] = {1.0f, 1.41421356f, 1.0f, 1.41421356f};  // directions 4..7
-constexpr float kMaxUnary = 25.0f;  // -ln likelihood ratio clamp per feature (robust tails)
 
 SegmentParams FeatureParams(const OneClickOptions& o) {
   SegmentParams p = o.ch3;
@@ -67,10 +66,36 @@ oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const O
                                 ") has no valid depth within 2 px");
   }
   Window w;
-  const double r_px =
-      std::max(in.camera.fx, in.camera.fy) * o.background_outer_m / z + o.crop_margin_px;
-  const int r = static_cast<int>(std::ceil(r_px));
-  w.rect = cv::Rect(u - r, v - r, 2 * r + 1, 2 * r + 1) & cv::Rect(0, 0, size.width, size.height);
+  const Eigen::Vector3d seed_camera = in.camera.Unproject(Eigen::Vector2d(u, v), z);
+  // The window: the image of the outer sphere, shrunk to the pixels whose points lie inside it
+  // (everything else is background anyway), plus a margin.
+  {
+    const double r_px =
+        std::max(in.camera.fx, in.camera.fy) * o.background_outer_m / z + o.crop_margin_px;
+    const int r = static_cast<int>(std::ceil(r_px));
+    const cv::Rect square =
+        cv::Rect(u - r, v - r, 2 * r + 1, 2 * r + 1) & cv::Rect(0, 0, size.width, size.height);
+    PinholeCamera sc = in.camera;
+    sc.width = square.width;
+    sc.height = square.height;
+    sc.cx -= square.x;
+    sc.cy -= square.y;
+    const cv::Mat pts = DepthToPointsCamera(in.depth_m(square).clone(), sc);
+    cv::Mat inside(square.size(), CV_8U, cv::Scalar(0));
+    for (int y = 0; y < square.height; ++y) {
+      for (int x = 0; x < square.width; ++x) {
+        const cv::Vec3f p = pts.at<cv::Vec3f>(y, x);
+        if (std::isfinite(p[2]) &&
+            (Eigen::Vector3d(p[0], p[1], p[2]) - seed_camera).norm() <= o.background_outer_m) {
+          inside.at<std::uint8_t>(y, x) = 255;
+        }
+      }
+    }
+    cv::Rect b = cv::boundingRect(inside) + square.tl();
+    const int m = static_cast<int>(std::ceil(o.crop_margin_px));
+    b = cv::Rect(b.x - m, b.y - m, b.width + 2 * m, b.height + 2 * m) | cv::Rect(u, v, 1, 1);
+    w.rect = b & cv::Rect(0, 0, size.width, size.height);
+  }
   w.input.image = in.image(w.rect);
   w.input.depth_m = in.depth_m(w.rect);
   w.input.camera = in.camera;
@@ -81,7 +106,7 @@ oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const O
   w.input.T_base_camera = in.T_base_camera;
   segment_detail::ComputeBaseFeatures(w.input, fp, &w.features, t);
   w.seed_px = cv::Point(u - w.rect.x, v - w.rect.y);
-  w.seed_camera_m = in.camera.Unproject(Eigen::Vector2d(u, v), z);
+  w.seed_camera_m = seed_camera;
   w.points_camera = DepthToPointsCamera(w.features.depth_smoothed_m, w.input.camera);
   const cv::Size ws = w.rect.size();
   w.object_seed = cv::Mat(ws, CV_8U, cv::Scalar(0));
@@ -124,6 +149,10 @@ struct Ch4Scene {
   int ach = 1;
   int td = 3;
   int texture_offset_px = 3;
+  // Per pixel i and direction 4 + c: raw rho (eq. 4.10) and junction type of the edge, computed
+  // once (they do not depend on the regions); type 255 = both ends hard background (never cut).
+  std::vector<cv::Vec4f> edge_rho;
+  std::vector<std::uint8_t> edge_type;
 };
 
 // rho of eq. 4.10 between pixels a and b of the window; texture from patches `off` px beyond
@@ -170,6 +199,32 @@ int Junction(const Ch4Scene& s, cv::Point a, cv::Point b) {
   return static_cast<int>(ClassifyJunction(
       Eigen::Vector3d(pa[0], pa[1], pa[2]), Eigen::Vector3d(na[0], na[1], na[2]),
       Eigen::Vector3d(pb[0], pb[1], pb[2]), Eigen::Vector3d(nb[0], nb[1], nb[2]), 2.7e-3));
+}
+
+void PrecomputeEdges(Ch4Scene* s) {
+  const oneclick_detail::Window& w = *s->w;
+  const cv::Size ws = w.rect.size();
+  const cv::Mat never = w.background_seed | w.outside;
+  s->edge_rho.assign(static_cast<std::size_t>(ws.area()) * 4, cv::Vec4f(0, 0, 0, 0));
+  s->edge_type.assign(static_cast<std::size_t>(ws.area()) * 4, 255);
+  for (int y = 0; y < ws.height; ++y) {
+    const std::uint8_t* n0 = never.ptr<std::uint8_t>(y);
+    for (int x = 0; x < ws.width; ++x) {
+      for (int c = 0; c < 4; ++c) {
+        const int k = 4 + c;
+        const int nx = x + kGridDx[k], ny = y + kGridDy[k];
+        if (nx < 0 || ny < 0 || nx >= ws.width || ny >= ws.height) continue;
+        if (n0[x] && never.at<std::uint8_t>(ny, nx)) continue;
+        const cv::Point a(x, y), b(nx, ny);
+        const std::size_t e =
+            static_cast<std::size_t>(y * ws.width + x) * 4 + static_cast<std::size_t>(c);
+        const Eigen::Vector4d r = Rho(*s, a, b, s->texture_offset_px);
+        s->edge_rho[e] = cv::Vec4f(static_cast<float>(r[0]), static_cast<float>(r[1]),
+                                   static_cast<float>(r[2]), static_cast<float>(r[3]));
+        s->edge_type[e] = static_cast<std::uint8_t>(Junction(*s, a, b));
+      }
+    }
+  }
 }
 
 struct Ch4Models {
@@ -256,11 +311,13 @@ Ch4Models BuildUnaries(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
     obj_pts.swap(sub);
   }
   Ch4Models m;
-  m.ellipsoid = oneclick_detail::BuildEllipsoidModel(obj_pts, scene_pts, o.ellipsoid);
+  m.ellipsoid = oneclick_detail::BuildEllipsoidModel(obj_pts, scene_pts, o.ellipsoid,
+                                                     o.ellipsoid_min_sigma_fraction);
   m.cost_object = cv::Mat(ws, CV_32F);
   m.cost_background = cv::Mat(ws, CV_32F);
   const bool use_k = ko.samples() > 0 && kbg.samples() > 0;
-  auto clampf = [](float v) { return std::clamp(v, -kMaxUnary, kMaxUnary); };
+  const float max_llr = static_cast<float>(o.max_feature_llr);
+  auto clampf = [max_llr](float v) { return std::clamp(v, -max_llr, max_llr); };
   for (int y = 0; y < ws.height; ++y) {
     for (int x = 0; x < ws.width; ++x) {
       const float* a = s.lab.ptr<float>(y) + x * s.ach;
@@ -380,17 +437,24 @@ Ch4Cut CutCh4(const Ch4Scene& s, const Ch4Models& models, const Ch4Metric& metri
   p.hard.setTo(2, w.background_seed | w.outside);
   if (!hard_object.empty()) p.hard.setTo(1, hard_object);
   p.distance = cv::Mat(ws, CV_32FC4, cv::Scalar::all(0));
+  std::array<Eigen::Matrix4f, 3> L;
+  for (int a = 0; a < 3; ++a) {
+    // Scale folded into the matrix: (S rho)' L (S rho) = rho' (S L S) rho.
+    const Eigen::Matrix4d sl = metric.scale.asDiagonal() *
+                               metric.dml.metrics[static_cast<std::size_t>(a)] *
+                               metric.scale.asDiagonal();
+    L[static_cast<std::size_t>(a)] = sl.cast<float>();
+  }
   for (int y = 0; y < ws.height; ++y) {
     cv::Vec4f* out = p.distance.ptr<cv::Vec4f>(y);
     for (int x = 0; x < ws.width; ++x) {
       for (int c = 0; c < 4; ++c) {
-        const int k = 4 + c;
-        const int nx = x + kGridDx[k], ny = y + kGridDy[k];
-        if (nx < 0 || ny < 0 || nx >= ws.width || ny >= ws.height) continue;
-        const cv::Point a(x, y), b(nx, ny);
-        const Eigen::Vector4d r = Rho(s, a, b, s.texture_offset_px).cwiseProduct(metric.scale);
-        const Eigen::Matrix4d& L = metric.dml.metrics[static_cast<std::size_t>(Junction(s, a, b))];
-        out[x][c] = static_cast<float>(r.dot(L * r));  // dist^2 of eq. 4.4 (eq. 4.9 squared)
+        const std::size_t e =
+            static_cast<std::size_t>(y * ws.width + x) * 4 + static_cast<std::size_t>(c);
+        const std::uint8_t t = s.edge_type[e];
+        if (t == 255) continue;
+        const Eigen::Map<const Eigen::Vector4f> r(&s.edge_rho[e][0]);
+        out[x][c] = r.dot(L[t] * r);  // dist^2 of eq. 4.4 (eq. 4.9 squared)
       }
     }
   }
@@ -405,17 +469,19 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   auto t0 = Clock::now();
   Ch4Scene s;
   s.w = &w;
-  s.normals = HoughNormals(w.points_camera, o.normals);
+  s.normals = HoughNormals(w.points_camera, o.normals, 255 - w.outside);
   r.timings_s.emplace_back("hough_normals", Since(t0));
   w.features.appearance.convertTo(s.lab, CV_32F);
   s.ach = w.features.appearance.channels();
   s.td = w.features.texture.channels();
   s.texture_offset_px = o.ch3.texture_offset_px;
-  const cv::Size ws = w.rect.size();
-  const int window_px = ws.area();
+  t0 = Clock::now();
+  PrecomputeEdges(&s);
+  r.timings_s.emplace_back("edge_features", Since(t0));
   cv::Mat obj = w.object_seed.clone();
   cv::Mat bg = w.background_seed.clone();
   cv::Mat hard_object;  // set once a collapse was recovered
+  const cv::Mat bg_far = w.background_seed | w.outside;
   GridMaxFlow<float> solver;
   const std::array<Eigen::Matrix4d, 3>* init = nullptr;
   std::array<Eigen::Matrix4d, 3> last_metrics{};
@@ -440,7 +506,9 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     const Ch4Models models = BuildUnaries(s, obj, bg_model, o);
     t_models += Since(t1);
     t1 = Clock::now();
-    const Ch4Metric metric = LearnPairwise(s, obj, bg, o, init, 977u * static_cast<unsigned>(it));
+    // Dissimilar points from the region known to be background: the ring and beyond it.
+    const Ch4Metric metric =
+        LearnPairwise(s, obj, bg_far, o, init, 977u * static_cast<unsigned>(it));
     t_dml += Since(t1);
     last_metrics = metric.dml.metrics;
     init = &last_metrics;
@@ -466,25 +534,38 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
       h.event += cv::countNonZero(mask) > 0 ? ", recovered (object seed hard)" : ", not recovered";
     }
     t_cut += Since(t1);
+    r.unary_llr = models.cost_object - models.cost_background;
     h.energy = cut.energy;
     h.object_px = cv::countNonZero(mask);
     h.changed_px = cv::countNonZero(mask != obj);
     h.seconds = Since(t_it);
     masks.push_back(mask);
-    // Non-converging growth (figure 4.12): still changing and growing fast after the first
-    // iterations; roll back to the region before the growth started.
+    // Non-converging growth (figure 4.12): the region spills into the background ring (a large
+    // share of its outline touches it), or it is still growing fast at the iteration limit.
+    // Recover by rolling back to the region before the growth.
     const int n = static_cast<int>(masks.size());
-    const bool changing = h.changed_px >= o.converged_fraction * window_px;
-    if (changing && n > o.growth_window + 1) {
+    const bool changing = h.changed_px >= o.converged_fraction * std::max(h.object_px, seed_px);
+    cv::Mat grown, eroded;
+    cv::dilate(mask, grown, cv::Mat());
+    cv::erode(mask, eroded, cv::Mat());
+    const int contact = cv::countNonZero(grown & w.background_seed);
+    const int outline = std::max(1, cv::countNonZero(mask - eroded));
+    const bool spill = changing && contact > o.spill_fraction * outline;
+    bool runaway = false;
+    if (changing && it == o.max_iterations && n > o.growth_window) {
       const int before = cv::countNonZero(masks[static_cast<std::size_t>(n - 1 - o.growth_window)]);
-      if (h.object_px > o.growth_factor * std::max(before, 1)) {
-        r.growth_detected = true;
-        h.event += h.event.empty() ? "growth" : ", growth";
-        r.history.push_back(h);
-        obj = masks[static_cast<std::size_t>(n - 1 - o.growth_window)];
-        r.outcome = OneClickOutcome::kGrowthRecovered;
-        break;
-      }
+      runaway = h.object_px > o.growth_factor * std::max(before, 1);
+    }
+    if ((spill || runaway) && n > 1) {
+      r.growth_detected = true;
+      h.event += std::string(h.event.empty() ? "" : ", ") +
+                 (spill ? "growth into the background ring" : "growth without converging") +
+                 ", rolled back";
+      r.history.push_back(h);
+      const int back = spill ? 1 : o.growth_window;
+      obj = masks[static_cast<std::size_t>(std::max(0, n - 1 - back))];
+      r.outcome = OneClickOutcome::kGrowthRecovered;
+      break;
     }
     r.history.push_back(h);
     obj = mask;
@@ -506,32 +587,45 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   return r;
 }
 
-// ---- chapter-3 energy from the one-click seeds ----
+// ---- chapter 3 ----
 
-OneClickResult RunCh3(const oneclick_detail::Window& w, const OneClickOptions& o,
-                      OneClickResult r) {
-  const auto t0 = Clock::now();
-  SeedResult seeds;
-  seeds.seeds = cv::Mat(w.rect.size(), CV_16U, cv::Scalar(0));
-  seeds.seeds.setTo(kBackgroundSeed, w.background_seed | w.outside);
-  seeds.seeds.setTo(1, w.object_seed);
-  seeds.objects = 1;
-  SegmentParams p = FeatureParams(o);
-  p.band_px = std::max(w.rect.width, w.rect.height);  // the window, not a band, bounds the object
-  p.background_window_px = 0;
-  const ObjectProblem problem = segment_detail::BuildObjectProblem(w.features, seeds, 1, p);
-  cv::Mat cut = CutObject(problem, p.T, p.nu, nullptr);
-  cv::Mat mask(w.rect.size(), CV_8U, cv::Scalar(0));
-  cut.copyTo(mask(problem.roi));
+// The chapter-3 method as in thesis table 4.2: the automatic pipeline (segment.hpp) on the whole
+// view, and the object whose label covers the seed. When no object covers it (no seed found
+// there), the chapter-3 energy (models, pairwise term, one cut) from the one-click seeds.
+OneClickResult RunCh3(const SegmentInput& in, const oneclick_detail::Window& w,
+                      const OneClickOptions& o, OneClickResult r) {
+  auto t0 = Clock::now();
+  const SegmentResult all = Segment(in, o.ch3);
+  const std::uint16_t id = all.labels.at<std::uint16_t>(r.seed_px);
   OneClickIteration h;
   h.iteration = 1;
-  h.object_px = cv::countNonZero(mask);
-  h.energy = problem.Energy(cut, p.T, p.nu);
+  if (id != 0) {
+    r.mask = all.labels(w.rect) == id;
+    h.event = "chapter-3 object " + std::to_string(id);
+    h.energy = all.objects[static_cast<std::size_t>(id - 1)].energy;
+  } else {
+    SeedResult seeds;
+    seeds.seeds = cv::Mat(w.rect.size(), CV_16U, cv::Scalar(0));
+    seeds.seeds.setTo(kBackgroundSeed, w.background_seed | w.outside);
+    seeds.seeds.setTo(1, w.object_seed);
+    seeds.objects = 1;
+    SegmentParams p = FeatureParams(o);
+    p.band_px = std::max(w.rect.width, w.rect.height);  // the window bounds the object
+    p.background_window_px = 0;
+    const ObjectProblem problem = segment_detail::BuildObjectProblem(w.features, seeds, 1, p);
+    const cv::Mat cut = CutObject(problem, p.T, p.nu, nullptr);
+    cv::Mat mask(w.rect.size(), CV_8U, cv::Scalar(0));
+    cut.copyTo(mask(problem.roi));
+    r.mask = oneclick_detail::KeepAnchoredComponents(mask, w.object_seed);
+    h.event = "no chapter-3 object at the seed: one cut from the one-click seeds";
+    h.energy = problem.Energy(cut, p.T, p.nu);
+  }
+  h.object_px = cv::countNonZero(r.mask);
+  h.changed_px = h.object_px;
   h.seconds = Since(t0);
   r.history.push_back(h);
-  r.mask = oneclick_detail::KeepAnchoredComponents(mask, w.object_seed);
   r.outcome = OneClickOutcome::kConverged;
-  r.timings_s.emplace_back("models_and_cut", Since(t0));
+  r.timings_s.emplace_back("chapter3", Since(t0));
   return r;
 }
 
@@ -627,14 +721,16 @@ bool OneClickOptions::IsValid(std::string* error) const {
   if (kde_bins < 4 || kde_bins > 128) return fail("kde_bins must be in [4, 128]");
   if (!(kde_bandwidth_bins >= 0)) return fail("kde_bandwidth_bins must be >= 0");
   if (kde_max_samples < 100) return fail("kde_max_samples must be >= 100");
-  if (!(ellipsoid_weight >= 0)) return fail("ellipsoid_weight must be >= 0");
+  if (!(ellipsoid_weight >= 0) || !(ellipsoid_min_sigma_fraction >= 0) || !(max_feature_llr > 0)) {
+    return fail("ellipsoid_weight, ellipsoid_min_sigma_fraction >= 0, max_feature_llr > 0");
+  }
   if (background_window_px < 0) return fail("background_window_px must be >= 0");
   if (dml_max_triplets < 10) return fail("dml_max_triplets must be >= 10");
   if (!(collapse_fraction > 0 && collapse_fraction <= 1)) {
     return fail("collapse_fraction must be in (0, 1]");
   }
-  if (!(growth_factor > 1) || growth_window < 1) {
-    return fail("growth_factor must be > 1 and growth_window >= 1");
+  if (!(growth_factor > 1) || growth_window < 1 || !(spill_fraction > 0)) {
+    return fail("growth_factor must be > 1, growth_window >= 1, spill_fraction > 0");
   }
   if (!ch3.IsValid(error)) return false;
   if (bk_iterations < 1 || !(bk_smoothness >= 0) || !(bk_plane_sigma_m > 0) || bk_colour_bins < 2 ||
@@ -664,14 +760,15 @@ OneClickResult SegmentAtPixel(const SegmentInput& in, int u, int v, const OneCli
       r = RunCh4(w, o, std::move(r));
       break;
     case OneClickMethod::kChapter3:
-      r = RunCh3(w, o, std::move(r));
+      r = RunCh3(in, w, o, std::move(r));
       break;
     case OneClickMethod::kBk2010: {
       const auto t0 = Clock::now();
       r.mask = oneclick_detail::SegmentBk2010(w, o, &r.history);
       r.outcome = OneClickOutcome::kConverged;
       if (!r.history.empty() &&
-          r.history.back().changed_px >= o.converged_fraction * w.rect.area()) {
+          r.history.back().changed_px >=
+              o.converged_fraction * std::max(r.history.back().object_px, 1)) {
         r.outcome = OneClickOutcome::kIterationLimit;
       }
       r.timings_s.emplace_back("bk2010", Since(t0));

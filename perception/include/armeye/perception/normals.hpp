@@ -7,8 +7,8 @@
 // bin wins and the normal is the mean of the votes in it. A plane fit (least squares) averages
 // across a crease; the vote picks the dominant plane on one side, so creases stay sharp.
 //
-// Inputs: CV_32FC3 organized points in the camera frame (NaN unknown), the pixel window to
-// compute. Output: CV_32FC3 unit normals turned toward the camera (NaN unknown). Pure
+// Inputs: CV_32FC3 organized points in the camera frame (NaN unknown), an optional mask of the
+// pixels to compute. Output: CV_32FC3 unit normals turned toward the camera (NaN unknown). Pure
 // computation, thread-safe; throws std::invalid_argument for wrong types or invalid options.
 #pragma once
 
@@ -22,7 +22,7 @@ namespace armeye {
 
 struct HoughNormalOptions {
   int half_window_px = 3;  ///< neighbourhood (2r+1)^2 the triangles are drawn from
-  int triangles = 40;      ///< random triangles per pixel
+  int triangles = 24;      ///< random triangles per pixel
   /// Side of the square vote grid over the Lambert azimuthal equal-area projection of the
   /// sphere (pole = toward the camera), so every bin covers about the same solid angle.
   int bins = 16;
@@ -35,10 +35,10 @@ struct HoughNormalOptions {
   bool IsValid(std::string* error) const;
 };
 
-/// Randomized Hough-transform normals (Boulch and Marlet 2012) on `window` of the organized
-/// camera-frame points (the whole image when empty). Pixels outside the window are NaN.
+/// Randomized Hough-transform normals (Boulch and Marlet 2012) of the organized camera-frame
+/// points where `mask` (CV_8U of the points' size; empty = everywhere) is non-zero; NaN elsewhere.
 cv::Mat HoughNormals(const cv::Mat& points_camera, const HoughNormalOptions& options,
-                     cv::Rect window = {});
+                     const cv::Mat& mask = {});
 
 /// theta of eq. 4.11: 1 - |n_i . n_j| (0 for parallel normals, 1 for perpendicular).
 inline double NormalAngleCost(const Eigen::Vector3d& n_i, const Eigen::Vector3d& n_j) {

@@ -12,8 +12,9 @@
 // thesis reports are detected and recovered: the region collapsing to nothing (figure 4.11) and
 // the region growing without converging (figure 4.12); the result says what happened.
 //
-// Also the baselines on the same single-point initialisation: the chapter-3 energy (models and
-// pairwise term of segment.hpp, one cut) and Bjorkman and Kragic (2010): three labels (object,
+// Also the baselines: chapter 3 as in thesis table 4.2 (the automatic pipeline of segment.hpp,
+// the object under the seed; where it found none, its energy from the one-click seeds, one cut)
+// and, on the same single-point initialisation, Bjorkman and Kragic (2010): three labels (object,
 // dominant plane, background), Gaussian position/disparity object model, colour models, Potts
 // smoothness, alpha-expansion graph cuts, iterated.
 //
@@ -44,7 +45,7 @@ namespace armeye {
 /// Which energy segments the clicked object.
 enum class OneClickMethod {
   kChapter4,  ///< thesis chapter 4: KDE + ellipsoid unaries, learned metric, iterated
-  kChapter3,  ///< chapter-3 models and pairwise term (segment.hpp) from the one-click seeds
+  kChapter3,  ///< the chapter-3 pipeline's object at the seed (else its energy from the click)
   kBk2010     ///< Bjorkman and Kragic (2010): object / dominant plane / background
 };
 
@@ -58,15 +59,15 @@ struct OneClickOptions {
   OneClickMethod method = OneClickMethod::kChapter4;
   // --- initialisation, 4.1 (figure 4.1) ---
   double object_seed_radius_m = 0.015;  ///< object seed: points this close to the seed point
-  double background_inner_m = 0.13;     ///< background seed ring: outside this sphere ...
-  double background_outer_m = 0.18;     ///< ... and inside this one
+  double background_inner_m = 0.10;     ///< background seed ring: outside this sphere ...
+  double background_outer_m = 0.13;     ///< ... and inside this one
   double crop_margin_px = 12;           ///< the work window is the outer sphere's image + this
   // --- energy, eqs. 4.1 and 4.4 (thesis start values) ---
-  double T = 1.4e-2;
-  double nu = 0.003;
-  int max_iterations = 8;
-  /// Converged when fewer than this share of the window's pixels change label in an iteration.
-  double converged_fraction = 0.002;
+  double T = 1.4e-2;  ///< the thesis' value
+  double nu = 0.03;   ///< tuned from the thesis' 0.003 (docs/seg.md)
+  int max_iterations = 12;
+  /// Converged when fewer than this share of the object's pixels change label in an iteration.
+  double converged_fraction = 0.01;
   // --- features ---
   FeatureOptions features;     ///< appearance, texture bank, least-squares curvature/normals
   int texture_dims = 3;        ///< leading principal components of the texture bank
@@ -79,6 +80,10 @@ struct OneClickOptions {
   EllipsoidFitOptions ellipsoid;
   /// Weight of the ellipsoid log-likelihood ratio in the unary (1 = as eq. 4.2 sums them).
   double ellipsoid_weight = 1.0;
+  /// Floor on sigma_al of eq. 4.6 as a share of |min F| (0 = the thesis' plain estimate).
+  double ellipsoid_min_sigma_fraction = 1.0;
+  /// Each feature's |log-likelihood ratio| is clamped to this (robust tails).
+  double max_feature_llr = 10.0;
   int background_window_px = 60;  ///< background models from the background region this close
   // --- distance metric learning, 4.4 ---
   DmlOptions dml;
@@ -86,9 +91,12 @@ struct OneClickOptions {
   // --- failure detection and recovery (beyond the thesis) ---
   /// Collapse (figure 4.11): the cut keeps less than this share of the object seed.
   double collapse_fraction = 0.5;
-  /// Non-converging growth (figure 4.12): the region grows by more than this factor over
-  /// `growth_window` iterations while still changing, or touches the background ring.
-  double growth_factor = 1.6;
+  /// Non-converging growth (figure 4.12): while still changing, more than this share of the
+  /// region's outline touches the background ring ...
+  double spill_fraction = 0.25;
+  /// ... or at the iteration limit it grew by more than this factor over `growth_window`
+  /// iterations.
+  double growth_factor = 1.3;
   int growth_window = 2;
   // --- chapter-3 baseline ---
   SegmentParams ch3;  ///< T, nu, models of the chapter-3 energy (band_px is the work window)
@@ -143,6 +151,9 @@ struct OneClickResult {
   std::array<Eigen::Matrix4d, 3> metrics{};
   Eigen::Vector4d rho_scale = Eigen::Vector4d::Ones();
   Ellipsoid ellipsoid;  ///< last accepted ellipsoid (camera frame), valid = false if none
+  /// CV_32F window: -ln P(d | object) + ln P(d | background) of the last iteration's unaries
+  /// (negative = object likelier; eq. 4.3 with the sign reversed). Chapter 4 only, else empty.
+  cv::Mat unary_llr;
   std::vector<OneClickIteration> history;
   OneClickOutcome outcome = OneClickOutcome::kConverged;
   bool collapse_detected = false;
