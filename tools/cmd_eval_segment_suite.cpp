@@ -235,7 +235,7 @@ int RunSuite(const SuiteOptions& opt) {
       case OneClickMethod::kChapter4:
         return std::string("armeye chapter 4 (one click)");
       case OneClickMethod::kChapter3:
-        return std::string("armeye chapter-3 energy");
+        return std::string("armeye chapter 3");
       case OneClickMethod::kBk2010:
         return std::string("Bjorkman-Kragic 2010");
     }
