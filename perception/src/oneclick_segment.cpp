@@ -136,7 +136,10 @@ oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const O
     throw std::invalid_argument("segment: seed (" + std::to_string(u) + ", " + std::to_string(v) +
                                 "): no points within the object seed radius");
   }
-  if (texture) segment_detail::ComputeTextureFeature(w.input.image, fp, {}, &w.features, t);
+  if (texture) {
+    segment_detail::ComputeTextureFeature(w.input.image, fp, {}, &w.features, t,
+                                          o.texture_downsample);
+  }
   return w;
 }
 
@@ -714,6 +717,9 @@ bool OneClickOptions::IsValid(std::string* error) const {
   }
   if (!features.IsValid(error)) return false;
   if (texture_dims < 1 || texture_dims > 3) return fail("texture_dims must be in [1, 3]");
+  if (texture_downsample < 1 || texture_downsample > 8) {
+    return fail("texture_downsample must be in [1, 8]");
+  }
   if (depth_median_ksize != 1 && depth_median_ksize != 3 && depth_median_ksize != 5) {
     return fail("depth_median_ksize must be 1, 3 or 5");
   }

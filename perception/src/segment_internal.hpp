@@ -59,11 +59,13 @@ namespace armeye::segment_detail {
 void ComputeBaseFeatures(const SegmentInput& input, const SegmentParams& params, SceneFeatures* f,
                          std::vector<std::pair<std::string, double>>* timings);
 
-/// SceneFeatures::texture: the bank on a half-resolution grid projected on the leading principal
-/// components of the pixels where sample_mask (CV_8U, image size; empty = all) is non-zero.
+/// SceneFeatures::texture: the bank on a grid `downsample` times coarser than the image (2 = half
+/// resolution) projected on the leading principal components of the pixels where sample_mask
+/// (CV_8U, image size; empty = all) is non-zero, then resized to the image.
 void ComputeTextureFeature(const cv::Mat& image, const SegmentParams& params,
                            const cv::Mat& sample_mask, SceneFeatures* f,
-                           std::vector<std::pair<std::string, double>>* timings);
+                           std::vector<std::pair<std::string, double>>* timings,
+                           int downsample = 2);
 
 /// PCA box of points (extents from the 1st to the 99th percentile along each axis).
 OrientedBox PcaBox(const std::vector<Eigen::Vector3d>& points);

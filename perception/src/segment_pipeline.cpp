@@ -174,12 +174,13 @@ void ComputeBaseFeatures(const SegmentInput& in, const SegmentParams& params, Sc
 
 void ComputeTextureFeature(const cv::Mat& image, const SegmentParams& params,
                            const cv::Mat& sample_mask, SceneFeatures* f,
-                           std::vector<std::pair<std::string, double>>* timings) {
+                           std::vector<std::pair<std::string, double>>* timings, int downsample) {
   const auto t0 = Clock::now();
   // Texture on a half-resolution grid (the responses are smoothed far beyond a pixel anyway),
   // projected on the leading components of the samples, then brought to full size.
   const cv::Size size = image.size();
-  const cv::Size half((size.width + 1) / 2, (size.height + 1) / 2);
+  const int ds = std::max(1, downsample);
+  const cv::Size half((size.width + ds - 1) / ds, (size.height + ds - 1) / ds);
   const std::vector<cv::Mat> bank = ComputeTextureBank(image, params.features, half);
   cv::Mat mask_half;
   if (sample_mask.empty()) {

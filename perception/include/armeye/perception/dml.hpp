@@ -23,7 +23,7 @@ namespace armeye {
 struct DmlOptions {
   double mu = 100.0;        ///< hinge weight of eq. 4.13
   double eta = 0.05;        ///< step size of eq. 4.16
-  int iterations = 60;      ///< subgradient steps
+  int iterations = 40;      ///< subgradient steps
   double tolerance = 1e-6;  ///< stop when the objective changes less than this (relative)
 
   bool IsValid(std::string* error) const;

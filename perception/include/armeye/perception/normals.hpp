@@ -22,7 +22,7 @@ namespace armeye {
 
 struct HoughNormalOptions {
   int half_window_px = 3;  ///< neighbourhood (2r+1)^2 the triangles are drawn from
-  int triangles = 24;      ///< random triangles per pixel
+  int triangles = 16;      ///< random triangles per pixel
   /// Side of the square vote grid over the Lambert azimuthal equal-area projection of the
   /// sphere (pole = toward the camera), so every bin covers about the same solid angle.
   int bins = 16;

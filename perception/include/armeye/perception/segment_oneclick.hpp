@@ -59,8 +59,8 @@ struct OneClickOptions {
   OneClickMethod method = OneClickMethod::kChapter4;
   // --- initialisation, 4.1 (figure 4.1) ---
   double object_seed_radius_m = 0.015;  ///< object seed: points this close to the seed point
-  double background_inner_m = 0.10;     ///< background seed ring: outside this sphere ...
-  double background_outer_m = 0.13;     ///< ... and inside this one
+  double background_inner_m = 0.12;     ///< background seed ring: outside this sphere ...
+  double background_outer_m = 0.15;     ///< ... and inside this one
   double crop_margin_px = 12;           ///< the work window is the outer sphere's image + this
   // --- energy, eqs. 4.1 and 4.4 (thesis start values) ---
   double T = 1.4e-2;  ///< the thesis' value
@@ -71,6 +71,7 @@ struct OneClickOptions {
   // --- features ---
   FeatureOptions features;     ///< appearance, texture bank, least-squares curvature/normals
   int texture_dims = 3;        ///< leading principal components of the texture bank
+  int texture_downsample = 4;  ///< the texture bank runs on a grid this much coarser
   int depth_median_ksize = 5;  ///< median of the depth before curvature and normals (1 = off)
   HoughNormalOptions normals;  ///< Boulch-Marlet normals for theta (eq. 4.11)
   // --- region models, 4.2 and 4.3 ---
@@ -87,13 +88,13 @@ struct OneClickOptions {
   int background_window_px = 60;  ///< background models from the background region this close
   // --- distance metric learning, 4.4 ---
   DmlOptions dml;
-  int dml_max_triplets = 4000;
+  int dml_max_triplets = 2000;
   // --- failure detection and recovery (beyond the thesis) ---
   /// Collapse (figure 4.11): the cut keeps less than this share of the object seed.
   double collapse_fraction = 0.5;
   /// Non-converging growth (figure 4.12): while still changing, more than this share of the
   /// region's outline touches the background ring ...
-  double spill_fraction = 0.25;
+  double spill_fraction = 0.5;
   /// ... or at the iteration limit it grew by more than this factor over `growth_window`
   /// iterations.
   double growth_factor = 1.3;
