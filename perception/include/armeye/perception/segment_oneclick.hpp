@@ -62,7 +62,7 @@ struct OneClickOptions {
   double background_inner_m = 0.12;     ///< background seed ring: outside this sphere ...
   double background_outer_m = 0.15;     ///< ... and inside this one
   double crop_margin_px = 12;           ///< the work window is the outer sphere's image + this
-  // --- energy, eqs. 4.1 and 4.4 (thesis start values) ---
+  // --- energy, eqs. 4.1 and 4.4 ---
   double T = 1.4e-2;  ///< the thesis' value
   double nu = 0.03;   ///< tuned from the thesis' 0.003 (docs/seg.md)
   int max_iterations = 12;
@@ -100,7 +100,9 @@ struct OneClickOptions {
   double growth_factor = 1.3;
   int growth_window = 2;
   // --- chapter-3 baseline ---
-  SegmentParams ch3;  ///< T, nu, models of the chapter-3 energy (band_px is the work window)
+  /// The chapter-3 pipeline's parameters (params.yaml); its fallback cut uses its T, nu and
+  /// models with the work window as the band.
+  SegmentParams ch3;
   // --- Bjorkman-Kragic baseline ---
   int bk_iterations = 5;
   double bk_smoothness = 2.0;       ///< Potts weight scale, exp(-|colour diff|^2 / beta)
