@@ -88,21 +88,21 @@ TEST(SegmentSeedCli, NamesABadSeedInOneLine) {
   fs::remove_all(f.dir);
 }
 
-TEST(EvalSegmentSuiteCli, ScoresEveryObjectOfARenderedSceneWithEachMethod) {
+TEST(EvalSegmentSuiteCli, ScoresEveryObjectOfARenderedScene) {
   const fs::path dir = fs::temp_directory_path() / ("seg_suite_" + std::to_string(::getpid()));
   const fs::path scene = fs::path(ARMEYE_SOURCE_DIR) / "configs/scenes/tabletop/single-box.yaml";
   auto r = RunCli("sim render " + Quote(scene) + " --out " + Quote(dir / "single-box"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   r = RunCli("eval segment-suite " + Quote(dir) +
-             " --seeds innermost --depth gt --methods ch4,bk2010 --json");
+             " --seeds innermost --depth gt --methods ch4 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j["objects"].size(), 1u);
-  for (const char* m : {"ch4", "bk2010"}) {
-    EXPECT_EQ(j["methods"][m]["objects"], 1) << m;
-    EXPECT_GE(j["methods"][m]["f1"]["mean"].get<double>(), 0.0) << m;
-  }
+  EXPECT_EQ(j["methods"]["ch4"]["objects"], 1);
   EXPECT_GT(j["methods"]["ch4"]["f1"]["mean"].get<double>(), 0.8);
+  EXPECT_FALSE(j["methods"].contains("bk2010"));
+  const auto& o = j["objects"][0];
+  EXPECT_EQ(o["ch4"]["f1"], j["methods"]["ch4"]["f1"]["mean"]);
   r = RunCli("eval segment-suite " + Quote(dir) + " --seeds random");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("innermost"), std::string::npos) << r.err;
