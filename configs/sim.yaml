@@ -33,13 +33,14 @@ can:
   interface: "virtual:/tmp/armeye-sim.can.sock"
   sync_period_us: 4000        # 250 Hz control cycle
   heartbeat_period_ms: 20
-  heartbeat_timeout_ms: 200   # generous: the simulated drives share a loaded CPU
+  heartbeat_timeout_ms: 1000  # generous: the simulated drives share a loaded CPU
   sdo_timeout_ms: 100
   pdo_timeout_cycles: 10
 
 modbus:
   tcp: "127.0.0.1:15020"
-  timeout_ms: 20              # per request; a healthy exchange on 127.0.0.1 takes ~0.1 ms
+  timeout_ms: 100             # per request; a healthy exchange on 127.0.0.1 takes ~0.1 ms, but
+                              # the simulated servos share the CPU with the reconstruction
   retries: 1
   word_order: big
   registers: {control_word: 0, target: 1, status_word: 3, actual_position: 4,
@@ -98,3 +99,30 @@ simulation:
   scene_placement: align_reference      # the scene's reference view lands on scanner.target
   camera: {fps: 15, sensor_noise: true, projector: true, threads: 1}   # leave a core to the drives
   ideal_joints: false                   # true: in-process ideal drives instead of the above
+
+# armeyed on this robot (docs/daemon.md), over loopback DDS:
+#   CYCLONEDDS_URI=file://$PWD/configs/cyclonedds-loopback.xml armeyed --config configs/sim.yaml \
+#     --state-dir /tmp/armeyed
+# Each request mode has its own view of the simulated world: a door for DOOR_HANDLE, a table for
+# OBJECTS and OBJECT_AT_PIXEL. The 5-axis arm holds a camera pitched down only when it looks along
+# its own radius, so the table view scans along that direction.
+daemon:
+  state_dir: /var/lib/armeyed      # --state-dir and systemd's $STATE_DIRECTORY take precedence
+  arm: {driver: robot}             # the joints above, owned by the robot that scans
+  acquisition:
+    source: robot
+    views:
+      door_handle: {scene: scenes/door/wood-lever.yaml}
+      objects:
+        scene: scenes/tabletop/clutter-1.yaml
+        target: {position_m: [0.38, 0.0, 0.25], look_at_m: [0.928, 0.0, 0.006]}   # 24 deg down
+        direction_base: [1, 0, 0]
+        scene_placement: {position_m: [0.648, 0.0, -0.886], yaw_deg: 0}   # objects ~0.95 m away
+  processing:
+    depth: fast
+    handle: thesis
+    objects: ch3                   # thesis chapter 3: every object
+    object_at_pixel: ch4           # thesis chapter 4: the object at the clicked pixel
+    segment_params: segment_params.yaml
+dds:
+  frame_id: base_link

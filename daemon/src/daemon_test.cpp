@@ -37,7 +37,8 @@ DaemonConfig TestConfig(const fs::path& root) {
   c.arm.driver = "ideal";
   c.arm.joints = {"j1", "j2", "j3", "j4", "j5"};
   c.acquisition.replay_scan = scan_dir;
-  c.processing = {"ground_truth", "ground_truth", "ground_truth"};
+  c.processing.depth = c.processing.handle = c.processing.objects = "ground_truth";
+  c.processing.object_at_pixel = "objects";  // the truth's object under the seed
   return c;
 }
 
@@ -110,6 +111,111 @@ class RunningDaemon {
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
+
+TEST(DaemonConfig, TheShippedSimulatedRobotConfigurationIsValid) {
+  std::vector<std::string> problems;
+  const DaemonConfig c =
+      LoadDaemonConfig(fs::path(ARMEYE_SOURCE_DIR) / "configs/sim.yaml", &problems);
+  for (const std::string& p :
+       c.Problems(AvailableDepthMethods(), AvailableHandleMethods(), AvailableObjectMethods())) {
+    problems.push_back(p);
+  }
+  EXPECT_TRUE(problems.empty()) << problems.front();
+  EXPECT_EQ(c.acquisition.source, "robot");
+  EXPECT_EQ(c.processing.objects, "ch3");
+  EXPECT_EQ(c.acquisition.objects_view.scene.filename(), "clutter-1.yaml");
+}
+
+TEST(DaemonConfig, RobotSourceNeedsTheRobotArmARobotAndValidViews) {
+  const fs::path root = TempDir("robotconfig");
+  const fs::path file = root / "bad.yaml";
+  std::ofstream(file) << "daemon:\n  state_dir: s\n  arm: {driver: ideal, joints: [a]}\n"
+                         "  acquisition:\n    source: robot\n    views:\n"
+                         "      objects: {target: {position_m: [1, 2]}, colour: red}\n"
+                         "      pixel: {}\n"
+                         "  processing: {objects_depth: magic, object_at_pixel: magic, "
+                         "segment_params: nowhere.yaml}\n";
+  std::vector<std::string> problems;
+  const DaemonConfig c = LoadDaemonConfig(file, &problems);
+  for (const std::string& p : c.Problems(AvailableDepthMethods(), AvailableHandleMethods(),
+                                         AvailableObjectMethods(), AvailablePixelMethods())) {
+    problems.push_back(p);
+  }
+  auto has = [&](const std::string& prefix) {
+    for (const std::string& p : problems) {
+      if (p.rfind(prefix, 0) == 0) return true;
+    }
+    return false;
+  };
+  std::string all;
+  for (const std::string& p : problems) all += p + "\n";
+  EXPECT_TRUE(has("daemon.acquisition.views.objects.target.position_m: expected a list of 3"))
+      << all;
+  EXPECT_TRUE(has("daemon.acquisition.views.objects.colour: unknown key")) << all;
+  EXPECT_TRUE(has("daemon.acquisition.views.pixel: unknown key")) << all;
+  EXPECT_TRUE(has("daemon.arm.driver: must be robot exactly when")) << all;
+  EXPECT_TRUE(has("daemon.acquisition.source robot: ")) << all;  // no robot sections
+  EXPECT_TRUE(has("daemon.processing.objects_depth: 'magic' is not available")) << all;
+  EXPECT_TRUE(has("daemon.processing.object_at_pixel: 'magic' is not available")) << all;
+  EXPECT_TRUE(has("daemon.processing.segment_params: ")) << all;
+}
+
+/// configs/sim.yaml with in-process ideal joints (no drives process), paths made absolute.
+fs::path IdealRobotConfig(const fs::path& root) {
+  const fs::path configs = fs::path(ARMEYE_SOURCE_DIR) / "configs";
+  std::ifstream in(configs / "sim.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  auto replace = [&](const std::string& from, const std::string& to) {
+    for (auto at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size()))
+      text.replace(at, from.size(), to);
+  };
+  replace("scene: scenes/", "scene: " + (configs / "scenes").string() + "/");
+  replace("segment_params: segment_params.yaml",
+          "segment_params: " + (configs / "segment_params.yaml").string());
+  replace("ideal_joints: false", "ideal_joints: true");
+  const fs::path file = root / "robot.yaml";
+  std::ofstream(file) << text;
+  return file;
+}
+
+TEST(RobotParts, EnableStartsTheRobotReadGivesItsJointsAndDisableStopsItBesideTheCaller) {
+  const fs::path root = TempDir("robotparts");
+  std::vector<std::string> problems;
+  const DaemonConfig c = LoadDaemonConfig(IdealRobotConfig(root), &problems);
+  ASSERT_TRUE(problems.empty()) << problems.front();
+  RobotParts parts = MakeRobotParts(c, "");
+  ASSERT_TRUE(parts.arm && parts.acquisition);
+  EXPECT_EQ(parts.acquisition->ImageSize(), (std::pair<int, int>{656, 491}));
+  ASSERT_EQ(parts.arm->size(), 5u);
+  EXPECT_EQ(parts.arm->names()[0], "waist");
+  std::vector<JointState> joints;
+  ASSERT_TRUE(parts.arm->Open().ok());
+  ASSERT_TRUE(parts.arm->Read(&joints).ok());
+  EXPECT_TRUE(joints.empty()) << "no readings before the robot runs";
+  EXPECT_FALSE(parts.arm->Write(std::vector<double>(5, 0.0)).ok());
+
+  for (int round = 0; round < 2; ++round) {  // the second round is RECOVER's restart
+    const Status enabled = parts.arm->Enable();
+    ASSERT_TRUE(enabled.ok()) << enabled.message();
+    const auto deadline = Clock::now() + std::chrono::seconds(5);
+    do {
+      ASSERT_TRUE(parts.arm->Read(&joints).ok());
+    } while (joints.empty() && Clock::now() < deadline);
+    ASSERT_EQ(joints.size(), 5u);
+    EXPECT_TRUE(joints[0].enabled);
+    EXPECT_GT(joints[0].stamp_ns, 0);
+    EXPECT_TRUE(parts.arm->Disable().ok());
+    ASSERT_TRUE(parts.arm->Read(&joints).ok());  // stopping or stopped: nothing to read
+    EXPECT_TRUE(joints.empty());
+  }
+  ScanRequest r;
+  r.request_id = "stopped";
+  std::atomic<bool> cancel{false};
+  const Status scan = parts.acquisition->Acquire(r, root / "scan", cancel);
+  EXPECT_FALSE(scan.ok());
+  EXPECT_NE(scan.message().find("not running"), std::string::npos) << scan.message();
+  parts.arm->Close();
+}
 
 TEST(DaemonConfig, EveryProblemIsOneLineNamingItsKey) {
   const fs::path root = TempDir("config");
