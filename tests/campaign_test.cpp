@@ -16,13 +16,16 @@ namespace fs = std::filesystem;
 nlohmann::json RunCampaign(const std::string& scenarios, int runs, const fs::path& work) {
   armeye::testing::UseLoopbackDds();
   fs::remove_all(work);
-  // Built piecewise: GCC 12 warns (-Wrestrict, falsely) on one long chain of operator+.
+  // Built piecewise: GCC 12 warns (-Wrestrict, falsely) on operator+ chains inlined here.
   std::string args = "sim campaign --config ";
-  args += armeye::testing::Quote(fs::path(ARMEYE_SOURCE_DIR) / "configs/sim.yaml");
+  args += '\'';
+  args += (fs::path(ARMEYE_SOURCE_DIR) / "configs/sim.yaml").string();
+  args += '\'';
   args += " --runs " + std::to_string(runs);
   args += " --seed 7 --scenarios " + scenarios;
-  args += " --request-timeout 90 --work-dir ";
-  args += armeye::testing::Quote(work);
+  args += " --request-timeout 90 --work-dir '";
+  args += work.string();
+  args += '\'';
   args += " --json";
   const armeye::testing::CliResult r = armeye::testing::RunCli(args);
   EXPECT_TRUE(r.exit_code == 0 || r.exit_code == 2) << r.err;
