@@ -20,8 +20,6 @@ double Since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-constexpr float kEdgeLength[4] = {1.0f, 1.41421356f, 1.0f, 1.41421356f};  // directions 4..7
-
 SegmentParams FeatureParams(const OneClickOptions& o) {
   SegmentParams p = o.ch3;
   p.features = o.features;
