@@ -198,7 +198,6 @@ struct Scenario {
   std::string name;     ///< "clean", "emcy", "kill_drives", "malformed", ...
   std::string command;  ///< control-socket command for drive faults
   double effect_s = 0;  ///< when the fault takes effect after injection (detection time)
-  bool drive_fault = false;
 };
 
 struct FaultStats {
@@ -290,21 +289,21 @@ class Campaign {
     auto joint = [&](const std::vector<std::string>& names) {
       return names[std::uniform_int_distribution<std::size_t>(0, names.size() - 1)(rng_)];
     };
-    all.push_back({"clean", "", 0, false});
-    all.push_back({"malformed", "", 0, false});
-    all.push_back({"dds_churn", "", 0, false});
-    all.push_back({"estop", "fault estop", 0, true});
+    all.push_back({"clean", "", 0});
+    all.push_back({"malformed", "", 0});
+    all.push_back({"dds_churn", "", 0});
+    all.push_back({"estop", "fault estop", 0});
     if (!can_joints_.empty()) {
       const std::string j = joint(can_joints_);
-      all.push_back({"emcy", "fault emcy " + j + " 0x2310", 0, true});
-      all.push_back({"silent_heartbeat", "fault silent_heartbeat " + j, hb, true});
-      all.push_back({"drop_frames_can", "fault drop_frames " + j + " 1.0", pdo, true});
-      all.push_back({"kill_drives", "", std::min(hb, modbus_joints_.empty() ? hb : mb), true});
+      all.push_back({"emcy", "fault emcy " + j + " 0x2310", 0});
+      all.push_back({"silent_heartbeat", "fault silent_heartbeat " + j, hb});
+      all.push_back({"drop_frames_can", "fault drop_frames " + j + " 1.0", pdo});
+      all.push_back({"kill_drives", "", std::min(hb, modbus_joints_.empty() ? hb : mb)});
     }
     if (!modbus_joints_.empty()) {
       const std::string j = joint(modbus_joints_);
-      all.push_back({"modbus_timeout", "fault modbus_timeout " + j, mb, true});
-      all.push_back({"drop_frames_modbus", "fault drop_frames " + j + " 1.0", mb, true});
+      all.push_back({"modbus_timeout", "fault modbus_timeout " + j, mb});
+      all.push_back({"drop_frames_modbus", "fault drop_frames " + j + " 1.0", mb});
     }
     if (!o_.scenarios.empty()) {
       std::erase_if(all, [&](const Scenario& s) {
@@ -325,10 +324,8 @@ class Campaign {
       for (daemon::ClientSample& s : client_->Poll(0.01)) {
         if (s.kind == daemon::ClientSample::Kind::kStatus) {
           status_ = s.status;
-          last_status_ = Clock::now();
           if (!s.status.fault.empty() && watching_fault_ && !fault_seen_) {
             fault_seen_ = Clock::now();
-            fault_text_ = s.status.fault;
           }
         } else if (s.kind == daemon::ClientSample::Kind::kResult) {
           results_[s.result.request_id].push_back(s.result);
@@ -544,7 +541,6 @@ class Campaign {
     Pump(delay_s);
     watching_fault_ = true;
     fault_seen_.reset();
-    fault_text_.clear();
     const auto injected = Clock::now();
     ++stats.injected;
     ++faults_injected_;
@@ -670,11 +666,9 @@ class Campaign {
   std::unique_ptr<daemon::DdsNode> node_;
   std::unique_ptr<daemon::ClientEndpoint> client_;
   std::optional<daemon::StatusReport> status_;
-  Clock::time_point last_status_{};
   std::map<std::string, std::vector<daemon::ScanResult>> results_;
   bool watching_fault_ = false;
   std::optional<Clock::time_point> fault_seen_;
-  std::string fault_text_;
   std::map<std::string, FaultStats> faults_;
   int runs_ = 0, faults_injected_ = 0, faults_reported_ = 0, recovered_ = 0, crashes_ = 0,
       hangs_ = 0, lost_scans_ = 0, clean_ok_ = 0, malformed_sent_ = 0, malformed_rejected_ = 0,
