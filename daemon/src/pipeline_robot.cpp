@@ -4,6 +4,7 @@
 #include <mutex>
 #include <stdexcept>
 #include <thread>
+#include <utility>
 
 #include "armeye/daemon/pipeline.hpp"
 #include "armeye/drivers/arm.hpp"
@@ -101,7 +102,8 @@ struct SharedRobot {
   std::mutex mu;
   bool scanning = false;
   bool stop_pending = false;
-  bool stopping = false;  // robot.Stop() is running; nobody else touches `robot`
+  bool stopping = false;  // robot.Stop() (or a restart) is running; nobody else touches `robot`
+  bool reset_faults_on_start = false;  // set by ResetFaults, taken by the next restart
   std::thread stopper;
 };
 
@@ -119,10 +121,20 @@ class RobotJointBus : public JointBus {
       return Status::Error("robot: still stopping after the last fault; retry");
     }
     r_->stop_pending = false;
+    const bool reset_faults = std::exchange(r_->reset_faults_on_start, false);
     if (r_->robot.started() && r_->robot.control().fault().ok()) return Status::Ok();
-    r_->StopUnlocked(lock);  // a faulted robot restarts from scratch (the simulated drives too)
+    // A faulted robot restarts from scratch (the simulated drives too), outside `mu` with
+    // `stopping` set so that Read keeps answering (nothing) meanwhile.
+    r_->stopping = true;
+    lock.unlock();
+    r_->robot.Stop();
+    Robot::StartOptions options;
+    options.reset_drive_faults = reset_faults;
+    const Status started = r_->robot.Start(options);
+    lock.lock();
+    r_->stopping = false;
     r_->current_view = -1;
-    if (Status s = r_->robot.Start(); !s) return Status::Error("robot: " + s.message());
+    if (!started) return Status::Error("robot: " + started.message());
     return Status::Ok();
   }
   Status Disable() override {
@@ -144,7 +156,13 @@ class RobotJointBus : public JointBus {
     });
     return Status::Ok();
   }
-  Status ResetFaults() override { return Status::Ok(); }
+  /// The drives' faults are cleared by the restart of the next Enable (RECOVER = ResetFaults,
+  /// Enable): a drive in CiA 402 fault or with its Modbus fault bit set is reset once opened.
+  Status ResetFaults() override {
+    std::lock_guard<std::mutex> lock(r_->mu);
+    r_->reset_faults_on_start = true;
+    return Status::Ok();
+  }
   Status Read(std::vector<JointState>* states) override {
     std::lock_guard<std::mutex> lock(r_->mu);
     states->clear();

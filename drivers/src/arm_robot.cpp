@@ -30,7 +30,7 @@ Robot::~Robot() {
   Stop();
 }
 
-Status Robot::Start() {
+Status Robot::Start(const StartOptions& options) {
   if (started_) return Status::Ok();
   auto fail = [&](const std::string& what, const Status& st) {
     Stop();
@@ -64,6 +64,9 @@ Status Robot::Start() {
   if (joints_->names() != config_.chain.names())
     return fail("joints: the bus joints differ from kinematics.chain", Status());
   if (Status st = joints_->Open(); !st) return fail("joints: open: ", st);
+  if (options.reset_drive_faults) {
+    if (Status st = joints_->ResetFaults(); !st) return fail("joints: fault reset: ", st);
+  }
   if (Status st = joints_->Enable(); !st) return fail("joints: enable: ", st);
   try {
     control_ = std::make_unique<ControlLoop>(joints_, config_.limits, config_.control);

@@ -308,7 +308,9 @@ Status CanOpenJointBus::Open() {
     }
     nodes_[j].target = nodes_[j].position;
   }
-  return last;
+  // A drive that is already in fault (statusword, EMCY) opens: its fault stays latched, Read
+  // reports it and Enable refuses until ResetFaults. Anything else wrong is an error of Open.
+  return stopped_ ? Status::Ok() : last;
 }
 
 void CanOpenJointBus::StopAll(const std::string& reason) {

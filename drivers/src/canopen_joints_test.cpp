@@ -171,6 +171,31 @@ TEST_F(CanOpenJoints, EmcyIsReportedWithItsCodeAndResetByFaultReset) {
   EXPECT_FALSE(st[0].fault);
 }
 
+TEST_F(CanOpenJoints, ReopensADriveLeftInFaultAndEnablesItOnlyAfterFaultReset) {
+  ASSERT_TRUE(joints_->Enable().ok());
+  SimFault f{"j2", SimFault::Type::kEmcy};
+  f.code = 0x2310;
+  ASSERT_TRUE(sim_->InjectFault(f).ok());
+  ASSERT_FALSE(MoveUntilFault(0.2, 0.2, 50).ok());
+  joints_->Disable();
+  joints_->Close();
+  // The drive stays in CiA 402 fault while the master is away: a new master opens it.
+  const Status o = joints_->Open();
+  ASSERT_TRUE(o.ok()) << o.message();
+  std::vector<JointState> st;
+  const Status read = joints_->Read(&st);
+  ASSERT_FALSE(read.ok());
+  EXPECT_NE(read.message().find("joint j2 (CAN node 2): drive fault"), std::string::npos)
+      << read.message();
+  EXPECT_FALSE(joints_->Enable().ok());
+  const Status r = joints_->ResetFaults();
+  ASSERT_TRUE(r.ok()) << r.message();
+  const Status e = joints_->Enable();
+  ASSERT_TRUE(e.ok()) << e.message();
+  ASSERT_TRUE(joints_->Read(&st).ok());
+  EXPECT_TRUE(st[1].enabled);
+}
+
 TEST_F(CanOpenJoints, DroppedFramesAreReportedAfterTheConfiguredCycles) {
   ASSERT_TRUE(joints_->Enable().ok());
   SimFault f{"j1", SimFault::Type::kDropFrames};

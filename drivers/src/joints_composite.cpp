@@ -29,7 +29,6 @@ CompositeJointBus::CompositeJointBus(std::vector<Part> parts) : parts_(std::move
       names_[i] = p.bus->names()[k];
     }
   }
-  stopped_.assign(parts_.size(), false);
 }
 
 CompositeJointBus::~CompositeJointBus() {
@@ -51,7 +50,7 @@ Status CompositeJointBus::Enable() {
   if (!r)
     Disable();  // never leave part of the arm powered
   else
-    stopped_.assign(parts_.size(), false);
+    halted_.clear();
   return r;
 }
 
@@ -64,17 +63,11 @@ Status CompositeJointBus::Disable() {
 Status CompositeJointBus::ResetFaults() {
   Status r;
   for (Part& p : parts_) Merge(&r, p.bus->ResetFaults());
-  stopped_.assign(parts_.size(), false);
   return r;
 }
 
-void CompositeJointBus::StopOthers(std::size_t faulty) {
-  for (std::size_t i = 0; i < parts_.size(); ++i) {
-    if (i == faulty || stopped_[i]) continue;
-    parts_[i].bus->Disable();
-    stopped_[i] = true;
-  }
-  stopped_[faulty] = true;
+void CompositeJointBus::Halt(const Status& why) {
+  if (halted_.empty()) halted_ = why.message();
 }
 
 Status CompositeJointBus::Read(std::vector<JointState>* states) {
@@ -87,9 +80,9 @@ Status CompositeJointBus::Read(std::vector<JointState>* states) {
     for (std::size_t k = 0; k < part_states.size() && k < p.joint_index.size(); ++k) {
       (*states)[p.joint_index[k]] = part_states[k];
     }
-    if (!s && !stopped_[i]) StopOthers(i);
     Merge(&r, s);
   }
+  if (!r) Halt(r);
   return r;
 }
 
@@ -98,16 +91,19 @@ Status CompositeJointBus::Write(const std::vector<double>& target) {
     return Status::Error("joints: " + std::to_string(target.size()) + " targets for " +
                          std::to_string(names_.size()) + " joints");
   }
+  if (!halted_.empty()) {
+    return Status::Error("joints: halted after a fault (" + halted_ +
+                         "): Disable, ResetFaults, then Enable");
+  }
   Status r;
   std::vector<double> part_target;
   for (std::size_t i = 0; i < parts_.size(); ++i) {
     Part& p = parts_[i];
     part_target.clear();
     for (std::size_t k : p.joint_index) part_target.push_back(target[k]);
-    const Status s = p.bus->Write(part_target);
-    if (!s && !stopped_[i]) StopOthers(i);
-    Merge(&r, s);
+    Merge(&r, p.bus->Write(part_target));
   }
+  if (!r) Halt(r);
   return r;
 }
 

@@ -101,6 +101,10 @@ Status ModbusJointBus::Transact(std::size_t j, const char* what, F request) {
   const int unit = j < joints_.size() ? joints_[j].unit_id
                                       : (config_.estop_unit_id >= 0 ? config_.estop_unit_id
                                                                     : joints_.front().unit_id);
+  const std::string who = j < joints_.size() ? Label(j) : "Modbus unit " + std::to_string(unit);
+  for (const auto& [silent, why] : silent_units_) {
+    if (silent == unit) return Status::Error(who + ": " + what + " not sent: " + why);
+  }
   std::string last;
   for (int attempt = 0; attempt <= config_.retries; ++attempt) {
     if (Status s = Connect(); !s) {
@@ -118,10 +122,12 @@ Status ModbusJointBus::Transact(std::size_t j, const char* what, F request) {
       modbus_flush(Ctx(ctx_));  // a late answer must not be taken for the next one
     }
   }
-  const std::string who = j < joints_.size() ? Label(j) : "Modbus unit " + std::to_string(unit);
-  return Status::Error(who + ": " + what + " failed after " + std::to_string(config_.retries + 1) +
-                       " attempts (timeout " + std::to_string(config_.timeout_ms) +
-                       " ms): " + last);
+  const std::string failure = std::string(what) + " failed after " +
+                              std::to_string(config_.retries + 1) + " attempts (timeout " +
+                              std::to_string(config_.timeout_ms) + " ms): " + last;
+  silent_units_.emplace_back(unit, "unit " + std::to_string(unit) + " silent this cycle (" +
+                                       failure + ")");
+  return Status::Error(who + ": " + failure);
 }
 
 Status ModbusJointBus::ReadServo(std::size_t j) {
@@ -167,6 +173,7 @@ Status ModbusJointBus::ReadEstop(bool* pressed) {
 }
 
 Status ModbusJointBus::Open() {
+  silent_units_.clear();
   open_ = false;
   stopped_ = false;
   if (Status s = Connect(); !s) return s;
@@ -200,6 +207,7 @@ void ModbusJointBus::StopAll(const std::string& reason) {
 
 Status ModbusJointBus::Read(std::vector<JointState>* states) {
   if (!open_) return Status::Error("Modbus joints on " + endpoint_ + ": not open");
+  silent_units_.clear();  // a new cycle: every unit is asked again
   bool new_fault = false;
   bool pressed = false;
   const Status estop_status = ReadEstop(&pressed);
@@ -290,6 +298,7 @@ Status ModbusJointBus::Write(const std::vector<double>& target) {
 }
 
 Status ModbusJointBus::Enable() {
+  silent_units_.clear();
   if (!open_) return Status::Error("Modbus joints on " + endpoint_ + ": not open");
   if (stopped_) {
     return Status::Error("Modbus joints stopped after a fault (" + stop_reason_ +
@@ -345,6 +354,7 @@ Status ModbusJointBus::Disable() {
 }
 
 Status ModbusJointBus::ResetFaults() {
+  silent_units_.clear();
   if (!open_) return Status::Error("Modbus joints on " + endpoint_ + ": not open");
   stopped_ = false;
   stop_reason_.clear();

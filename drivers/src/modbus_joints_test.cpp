@@ -108,6 +108,28 @@ TEST_P(ModbusJoints, TimeoutIsReportedAfterBoundedRetriesWithoutBlockingTheCycle
   ExpectServosStopped("j5");
 }
 
+TEST_P(ModbusJoints, ASilentServoIsNotAskedAgainInTheSameCycle) {
+  ASSERT_TRUE(joints_->Enable().ok());
+  ASSERT_TRUE(sim_->InjectFault({"j5", SimFault::Type::kModbusTimeout}).ok());
+  const std::int64_t t0 = MonotonicNowNs();
+  std::vector<JointState> st;
+  ASSERT_FALSE(joints_->Read(&st).ok());
+  EXPECT_FALSE(joints_->Write({0.1, 0.1}).ok());
+  const Status d = joints_->Disable();  // the control loop's safe stop after the fault
+  const double took_ms = double(MonotonicNowNs() - t0) * 1e-6;
+  // One timeout budget (2 attempts x 50 ms) for the cycle; asking j5 again in the safe stop
+  // would cost another 100 ms.
+  EXPECT_LT(took_ms, 180.0);
+  ASSERT_FALSE(d.ok());
+  EXPECT_NE(d.message().find("joint j5 (Modbus unit 5): read registers not sent: unit 5 silent"),
+            std::string::npos)
+      << d.message();
+  // The next cycle asks it again.
+  const std::int64_t t1 = MonotonicNowNs();
+  ASSERT_FALSE(joints_->Read(&st).ok());
+  EXPECT_GE(double(MonotonicNowNs() - t1) * 1e-6, 95.0);
+}
+
 TEST_P(ModbusJoints, ServoFaultIsReportedWithItsCodeAndReset) {
   ASSERT_TRUE(joints_->Enable().ok());
   SimFault f{"j4", SimFault::Type::kEmcy};

@@ -93,9 +93,16 @@ class Robot {
   Robot(const Robot&) = delete;
   Robot& operator=(const Robot&) = delete;
 
+  struct StartOptions {
+    /// Clear the drives' latched faults (CiA 402 fault reset / Modbus fault-reset bit) after
+    /// opening the joints and before enabling them. Only on an operator's request to recover
+    /// (a daemon's RECOVER): a plain start refuses a drive in fault, naming it.
+    bool reset_drive_faults = false;
+  };
   /// Spawns the simulated drives if configured, opens and enables the joints, starts the control
   /// thread, opens the camera. On error everything started is stopped again.
-  Status Start();
+  Status Start() { return Start(StartOptions{}); }
+  Status Start(const StartOptions& options);
   /// Safe stop: control thread stopped, joints disabled and closed, camera closed, simulated
   /// drives stopped. Idempotent.
   void Stop();

@@ -31,7 +31,9 @@ class JointBus {
   virtual ~JointBus() = default;
   virtual std::size_t size() const = 0;
   virtual const std::vector<std::string>& names() const = 0;
-  /// Brings communication up (CANopen: NMT start, SDO set-up; Modbus: connect).
+  /// Brings communication up (CANopen: NMT start, SDO set-up; Modbus: connect). Error when a
+  /// joint does not answer. A drive that answers but is already in fault opens: the fault stays
+  /// latched (Read reports it, Enable refuses) until ResetFaults.
   virtual Status Open() = 0;
   /// Power state machine to operation enabled; targets start at the measured positions.
   virtual Status Enable() = 0;

@@ -1,8 +1,11 @@
 // Several JointBuses seen as one (e.g. joints 1-3 on CAN, 4-5 on Modbus), in configuration order.
 //
-// Every call goes to every part; results are merged in joint order. A fault on any part stops
-// the whole arm: the other parts are disabled (safe stop) in the same Read or Write, and the
-// returned Status names the joint(s) at fault. Not thread-safe.
+// Every call goes to every part; results are merged in joint order. A fault on any part halts
+// the whole arm: from the Read or Write that found it, no part gets new targets (Write sends
+// nothing and says why, so every drive holds its last setpoint), and the returned Status names
+// the joint(s) at fault. The halt does not wait for the other parts to power down: the owner's
+// safe stop (Disable, which the control loop calls in the same cycle) does that, after the fault
+// was reported. ResetFaults + Enable lift the halt. Not thread-safe.
 #pragma once
 
 #include <memory>
@@ -34,10 +37,10 @@ class CompositeJointBus final : public JointBus {
   void Close() override;
 
  private:
-  void StopOthers(std::size_t faulty_part);
+  void Halt(const Status& why);
   std::vector<Part> parts_;
   std::vector<std::string> names_;
-  std::vector<bool> stopped_;
+  std::string halted_;  ///< the fault that halted the arm; empty while running
 };
 
 }  // namespace armeye

@@ -4,8 +4,10 @@
 // modbus_registers.hpp). Read: per joint one read of the feedback span (status word, position,
 // velocity, fault code) and, when configured, the e-stop discrete input. Write: per joint one
 // write of control word + target (two when they are not adjacent). Every request waits at most
-// modbus.timeout_ms and is retried modbus.retries times, so one Read or Write takes at most
-// joints x (retries + 1) x timeout_ms; a TCP connection that broke is re-opened on the next try.
+// modbus.timeout_ms and is retried modbus.retries times; a TCP connection that broke is
+// re-opened on the next try. A unit that did not answer is not asked again until the next Read
+// (the next control cycle): its fault is reported after one (retries + 1) x timeout_ms, however
+// many requests (e-stop input, feedback, command, the safe stop) the cycle had for it.
 //
 // Faults (latched until ResetFaults): no answer after the retries, status word fault bit (with
 // the fault code), e-stop input set, an encoder that does not change while the joint should be
@@ -17,6 +19,7 @@
 
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "armeye/drivers/joints.hpp"
@@ -66,6 +69,9 @@ class ModbusJointBus final : public JointBus {
   bool stopped_ = false;
   std::string stop_reason_;
   bool estop_ = false;
+  /// Units that did not answer since the cycle began (Read) or the operation began (Open,
+  /// Enable, ResetFaults), with the failure: Transact refuses them without a request.
+  std::vector<std::pair<int, std::string>> silent_units_;
 };
 
 }  // namespace armeye
