@@ -137,6 +137,23 @@ TEST(ArmeyeScan, MissingFrameStopsTheScanAndKeepsTheFramesTaken) {
   fs::remove(cfg);
 }
 
+TEST(ArmeyeScan, CameraFaultFileWithUnknownContentStopsTheScanNamingTheFile) {
+  const fs::path fault = TempPath("camfault.txt");
+  std::ofstream(fault) << "sideways 3\n";
+  const fs::path cfg = ConfigVariant("camfault", "camera: {fps: 15,",
+                                     "camera: {fault_file: " + fault.string() + ", fps: 15,");
+  const fs::path out = TempPath("camfault");
+  fs::remove_all(out);
+  const auto r = RunCli("scan --config " + Quote(cfg) + " --scene " + Quote(kScene) +
+                        " --ideal-joints --out " + Quote(out) + " --quiet");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("pose 1/17: capture: sim camera: fault file " + fault.string() +
+                               ": expected 'missing' or 'late <ms>' (0..60000), got 'sideways'"));
+  fs::remove_all(out);
+  fs::remove(cfg);
+  fs::remove(fault);
+}
+
 TEST(ArmeyeScan, UnreachableTargetIsRefusedBeforeAnythingMoves) {
   const fs::path cfg = ConfigVariant("far", "target: {position_m: [0.35, 0.0, 0.33]",
                                      "target: {position_m: [1.35, 0.0, 0.33]");

@@ -431,7 +431,8 @@ RobotConfig LoadRobotConfig(const std::filesystem::path& file, const RobotOverri
     }
     if (const YAML::Node sc2 = sim["camera"]; r.Map(sc2, "simulation.camera")) {
       r.CheckKeys(sc2, "simulation.camera",
-                  {"fps", "sensor_noise", "projector", "threads", "fail_after_frames"});
+                  {"fps", "sensor_noise", "projector", "threads", "fail_after_frames",
+                   "fault_file"});
       SimCameraOptions& o = c.sim_camera;
       o.fps = r.Number(sc2, "fps", "simulation.camera", o.fps);
       o.sensor_noise = r.Get<bool>(sc2, "sensor_noise", "simulation.camera", o.sensor_noise);
@@ -439,6 +440,7 @@ RobotConfig LoadRobotConfig(const std::filesystem::path& file, const RobotOverri
       o.threads = r.Get<int>(sc2, "threads", "simulation.camera", o.threads);
       o.fail_after_frames =
           r.Get<int>(sc2, "fail_after_frames", "simulation.camera", o.fail_after_frames);
+      o.fault_file = r.Get<std::string>(sc2, "fault_file", "simulation.camera", o.fault_file);
     }
   }
   if (!overrides.scene_file.empty()) c.scene_file = overrides.scene_file;

@@ -164,6 +164,10 @@ VirtualCanBus::~VirtualCanBus() {
 Status VirtualCanBus::Send(const can::Frame& frame) {
   std::string error;
   if (!frame.IsValid(&error)) return Status::Error(name_ + ": send: " + error);
+  if (!frame.error) {
+    std::lock_guard<std::mutex> lock(error_mu_);
+    if (errors_.bus_off) return Status::Error(name_ + ": send " + can::ToString(frame) + ": bus-off");
+  }
   const can::WireFrame w = can::EncodeWire(frame);
   const ssize_t n = send(fd_, w.data(), w.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
   if (n != static_cast<ssize_t>(w.size())) {
@@ -198,16 +202,37 @@ Status VirtualCanBus::Receive(can::Frame* frame, std::int64_t* stamp_ns, bool* r
   }
   *stamp_ns = MonotonicNowNs();
   *received = true;
-  ++rx_;
+  if (frame->error) {  // as SocketCanBus::Receive
+    const can::ErrorFrameInfo e = can::DecodeErrorFrame(*frame);
+    std::lock_guard<std::mutex> lock(error_mu_);
+    ++errors_.error_frames;
+    errors_.last_error = e.Describe();
+    if (e.bus_off) errors_.bus_off = true;
+    if (e.restarted || e.back_to_active) {
+      errors_.bus_off = false;
+      errors_.error_passive = false;
+      errors_.error_warning = false;
+    }
+    if (e.error_passive()) errors_.error_passive = true;
+    if (e.rx_warning || e.tx_warning) errors_.error_warning = true;
+  } else {
+    ++rx_;
+  }
   return Status::Ok();
 }
 
 CanHealth VirtualCanBus::health() const {
   CanHealth h;
+  {
+    std::lock_guard<std::mutex> lock(error_mu_);
+    h = errors_;
+  }
   h.rx_frames = rx_;
   h.tx_frames = tx_;
-  h.bus_off = link_down_;
-  if (link_down_) h.last_error = "virtual bus hub gone";
+  if (link_down_) {
+    h.bus_off = true;
+    h.last_error = "virtual bus hub gone";
+  }
   return h;
 }
 

@@ -62,6 +62,31 @@ TEST_F(VirtualCan, RelaysEveryFrameToEveryOtherMemberButNotTheSender) {
   EXPECT_EQ(b->health().rx_frames, 1u);
 }
 
+TEST_F(VirtualCan, ErrorFramesSetBusOffUntilARestartIsAnnounced) {
+  auto controller = Join(), node = Join();
+  for (int i = 0; i < 50 && hub_->members() < 2; ++i) testing::SleepMs(1);
+  can::Frame bus_off;
+  bus_off.error = true;
+  bus_off.id = 0x40;  // CAN_ERR_BUSOFF
+  bus_off.dlc = 8;
+  ASSERT_TRUE(controller->Send(bus_off).ok());
+  can::Frame f;
+  ASSERT_TRUE(ReceiveWithin(*node, 200000, &f));
+  EXPECT_TRUE(f.error);
+  EXPECT_TRUE(node->health().bus_off);
+  EXPECT_EQ(node->health().error_frames, 1u);
+  EXPECT_EQ(node->health().rx_frames, 0u);
+  const Status refused = node->Send(MakeFrame(0x181, 1));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("bus-off"), std::string::npos) << refused.message();
+  can::Frame restarted = bus_off;
+  restarted.id = 0x100;  // CAN_ERR_RESTARTED
+  ASSERT_TRUE(controller->Send(restarted).ok());
+  ASSERT_TRUE(ReceiveWithin(*node, 200000, &f));
+  EXPECT_FALSE(node->health().bus_off);
+  EXPECT_TRUE(node->Send(MakeFrame(0x181, 2)).ok());
+}
+
 TEST_F(VirtualCan, KeepsTheOrderOfFramesFromOneSender) {
   auto a = Join(), b = Join();
   for (int i = 0; i < 50 && hub_->members() < 2; ++i) testing::SleepMs(1);

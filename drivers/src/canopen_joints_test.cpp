@@ -212,6 +212,36 @@ TEST_F(CanOpenJoints, DroppedFramesAreReportedAfterTheConfiguredCycles) {
   EXPECT_LE(cycles, 9);
 }
 
+TEST_F(CanOpenJoints, CorruptedFramesAreRejectedAndReportedAsMissingFeedback) {
+  ASSERT_TRUE(joints_->Enable().ok());
+  SimFault f{"j2", SimFault::Type::kCorruptFrames};
+  f.rate = 1.0;
+  ASSERT_TRUE(sim_->InjectFault(f).ok());
+  int cycles = 0;
+  std::vector<JointState> st;
+  const Status s = RunCycles(
+      *joints_, 50, nullptr,
+      [](const std::vector<JointState>&, const Status& r) { return !r.ok(); }, &st, &cycles);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("joint j2 (CAN node 2): no TPDO for 8 SYNC cycles"), std::string::npos)
+      << s.message();
+  EXPECT_EQ(s.message().find("joint j1"), std::string::npos) << s.message();
+  ExpectAllStopped();
+}
+
+TEST_F(CanOpenJoints, BusOffIsReportedAtOnceAndStopsEveryDrive) {
+  ASSERT_TRUE(joints_->Enable().ok());
+  ASSERT_TRUE(sim_->InjectFault({"", SimFault::Type::kBusOff}).ok());
+  int cycles = 0;
+  std::vector<JointState> st;
+  const Status s = RunCycles(
+      *joints_, 50, nullptr,
+      [](const std::vector<JointState>&, const Status& r) { return !r.ok(); }, &st, &cycles);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("CAN bus-off"), std::string::npos) << s.message();
+  EXPECT_LE(cycles, 3);
+}
+
 TEST_F(CanOpenJoints, StuckEncoderIsReportedWhileMoving) {
   ASSERT_TRUE(joints_->Enable().ok());
   ASSERT_TRUE(sim_->InjectFault({"j2", SimFault::Type::kStuckEncoder}).ok());

@@ -134,6 +134,10 @@ const char* ToString(SimFault::Type t) {
       return "stuck_encoder";
     case SimFault::Type::kEstop:
       return "estop";
+    case SimFault::Type::kCorruptFrames:
+      return "corrupt_frames";
+    case SimFault::Type::kBusOff:
+      return "bus_off";
   }
   return "unknown";
 }
@@ -141,7 +145,8 @@ const char* ToString(SimFault::Type t) {
 bool ParseSimFaultType(const std::string& text, SimFault::Type* type) {
   for (SimFault::Type t :
        {SimFault::Type::kDropFrames, SimFault::Type::kSilentHeartbeat, SimFault::Type::kEmcy,
-        SimFault::Type::kModbusTimeout, SimFault::Type::kStuckEncoder, SimFault::Type::kEstop}) {
+        SimFault::Type::kModbusTimeout, SimFault::Type::kStuckEncoder, SimFault::Type::kEstop,
+        SimFault::Type::kCorruptFrames, SimFault::Type::kBusOff}) {
     if (text == ToString(t)) {
       *type = t;
       return true;
@@ -277,9 +282,10 @@ std::vector<std::string> BusConfig::Problems() const {
   for (std::size_t i = 0; i < simulation.faults.size(); ++i) {
     const SimFault& f = simulation.faults[i];
     const std::string k = "simulation.drives." + At("faults", i);
-    if (f.type != SimFault::Type::kEstop && !names.count(f.joint)) {
+    if (!f.IsBusWide() && !names.count(f.joint)) {
       add(k + ".joint", "'" + f.joint + "' is not a configured joint");
     }
+    if (f.type == SimFault::Type::kBusOff && !can) add(k + ".type", "bus_off needs a can section");
     if (f.after_s < 0 && !f.on_signal) add(k, "needs after_s >= 0 or on_signal: true");
     if (!(f.rate > 0 && f.rate <= 1)) add(k + ".rate", "must be in (0, 1]");
   }

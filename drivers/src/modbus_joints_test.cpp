@@ -130,6 +130,27 @@ TEST_P(ModbusJoints, ASilentServoIsNotAskedAgainInTheSameCycle) {
   EXPECT_GE(double(MonotonicNowNs() - t1) * 1e-6, 95.0);
 }
 
+TEST_P(ModbusJoints, GarbageRepliesAreReportedAfterTheRetriesNamingTheServo) {
+  ASSERT_TRUE(joints_->Enable().ok());
+  SimFault f{"j5", SimFault::Type::kCorruptFrames};
+  f.rate = 1.0;
+  ASSERT_TRUE(sim_->InjectFault(f).ok());
+  std::vector<JointState> st;
+  const Status s = joints_->Read(&st);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("joint j5 (Modbus unit 5): read registers failed after 2 attempts (timeout 50 ms): Invalid data"),
+            std::string::npos)
+      << s.message();
+  EXPECT_FALSE(st[0].fault);  // j4 answers (and holds the e-stop input: it is read)
+  EXPECT_TRUE(st[1].fault);
+  ExpectServosStopped("j5");
+  // Cleared: the servo answers properly again and the joints come back.
+  sim_->ClearFaults();
+  ASSERT_TRUE(joints_->ResetFaults().ok());
+  const Status e = joints_->Enable();
+  ASSERT_TRUE(e.ok()) << e.message();
+}
+
 TEST_P(ModbusJoints, ServoFaultIsReportedWithItsCodeAndReset) {
   ASSERT_TRUE(joints_->Enable().ok());
   SimFault f{"j4", SimFault::Type::kEmcy};

@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -57,8 +58,20 @@ class SimCamera : public Camera {
         << " frames by configuration)";
       return Status::Error(s.str());
     }
+    std::int64_t late_ns = 0;
+    if (!o_.fault_file.empty()) {
+      bool missing = false;
+      if (Status st = ReadFaultFile(&missing, &late_ns); !st) return st;
+      if (missing) {
+        SleepUntilNs(deadline);
+        std::ostringstream s;
+        s << "sim camera: no frame within " << timeout_s << " s (fault injected by "
+          << o_.fault_file << ")";
+        return Status::Error(s.str());
+      }
+    }
     // The first exposure on the camera's clock at or after the request (and after the last one).
-    std::int64_t t = std::max({not_before_ns, MonotonicNowNs(), last_stamp_ns_ + 1});
+    std::int64_t t = std::max({not_before_ns + late_ns, MonotonicNowNs(), last_stamp_ns_ + 1});
     const std::int64_t k = (t - t0_ns_ + period_ns_ - 1) / period_ns_;
     const std::int64_t stamp = t0_ns_ + k * period_ns_;
     if (stamp > deadline) {
@@ -118,6 +131,24 @@ class SimCamera : public Camera {
   }
 
  private:
+  /// SimCameraOptions::fault_file: "missing", "late <ms>" or nothing.
+  Status ReadFaultFile(bool* missing, std::int64_t* late_ns) const {
+    std::ifstream in(o_.fault_file);
+    if (!in) return Status::Ok();  // no file: no fault
+    std::string word;
+    if (!(in >> word)) return Status::Ok();
+    if (word == "missing") {
+      *missing = true;
+      return Status::Ok();
+    }
+    double ms = 0;
+    if (word == "late" && in >> ms && std::isfinite(ms) && ms >= 0 && ms <= 60000) {
+      *late_ns = static_cast<std::int64_t>(ms * 1e6);
+      return Status::Ok();
+    }
+    return Status::Error("sim camera: fault file " + o_.fault_file + ": expected 'missing' or " +
+                         "'late <ms>' (0..60000), got '" + word + "'");
+  }
   sim::Scene scene_;
   CameraPoseSource pose_;
   SimCameraOptions o_;

@@ -47,6 +47,7 @@ struct Encoder {
 /// Faults currently active on one joint's drive.
 struct FaultState {
   double drop_rate = 0.0;
+  double corrupt_rate = 0.0;  ///< fraction of outgoing frames / replies scrambled
   bool silent_heartbeat = false;
   bool modbus_timeout = false;
   bool stuck_encoder = false;

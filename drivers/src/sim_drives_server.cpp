@@ -1,4 +1,5 @@
 // SimDrives: the threads and sockets around the drive models (sim_drives_models.hpp).
+#include <linux/can/error.h>
 #include <modbus.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -38,6 +39,9 @@ struct SimDrives::Impl {
   std::vector<sim::CanopenDrive> drives;
   std::vector<sim::ModbusServo> servos;
   bool estop = false;
+  /// bus_off: the bus is silent; the error frames announcing the change wait in can_errors.
+  bool bus_off = false;
+  std::vector<can::Frame> can_errors;
   std::vector<bool> timed_fired;
 
   ~Impl() {
@@ -72,6 +76,12 @@ struct SimDrives::Impl {
       for (auto& d : drives) d.faults.pending_fault_code = 0x9000;
       return Status::Ok();
     }
+    if (f.type == SimFault::Type::kBusOff) {
+      if (!can) return Status::Error("sim drives: bus_off needs a CAN bus");
+      if (!bus_off) can_errors.push_back(ErrorFrame(CAN_ERR_BUSOFF));
+      bus_off = true;
+      return Status::Ok();
+    }
     sim::FaultState* fs = FaultsOf(f.joint);
     if (!fs) return Status::Error("sim drives: fault for unknown joint '" + f.joint + "'");
     const bool on_can = std::any_of(drives.begin(), drives.end(), [&](const sim::CanopenDrive& d) {
@@ -99,15 +109,41 @@ struct SimDrives::Impl {
       case SimFault::Type::kStuckEncoder:
         fs->stuck_encoder = true;
         break;
+      case SimFault::Type::kCorruptFrames:
+        fs->corrupt_rate = f.rate;
+        break;
       case SimFault::Type::kEstop:
+      case SimFault::Type::kBusOff:
         break;
     }
     return Status::Ok();
   }
 
+  /// A SocketCAN error frame of class `error_class` (linux/can/error.h), as a controller
+  /// reports it to every node.
+  static can::Frame ErrorFrame(std::uint32_t error_class) {
+    can::Frame f;
+    f.error = true;
+    f.id = error_class;
+    f.dlc = 8;
+    return f;
+  }
+
+  /// Scrambles a frame as a faulty transceiver or gateway would: a length the message does not
+  /// have and random bytes (the node id stays, so the master knows whose frame is broken).
+  static void Corrupt(can::Frame* f, std::mt19937_64& rng) {
+    const int dlc = f->dlc;
+    f->dlc = static_cast<std::uint8_t>(
+        dlc == 0 ? 1 : std::uniform_int_distribution<int>(0, dlc - 1)(rng));
+    for (std::uint8_t& b : f->data) b = static_cast<std::uint8_t>(rng());
+    for (std::size_t i = f->dlc; i < f->data.size(); ++i) f->data[i] = 0;
+  }
+
   void Clear() {
     std::lock_guard<std::mutex> lock(mu);
     estop = false;
+    if (bus_off) can_errors.push_back(ErrorFrame(CAN_ERR_RESTARTED));
+    bus_off = false;
     for (auto& d : drives) d.faults = sim::FaultState{};
     for (auto& s : servos) s.faults = sim::FaultState{};
   }
@@ -121,7 +157,22 @@ struct SimDrives::Impl {
       for (auto& d : drives) d.Boot(Now(), &out);
     }
     while (!stop) {
-      for (const can::Frame& f : out) can->Send(f);
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        for (const can::Frame& e : can_errors) can->Send(e);
+        can_errors.clear();
+        for (can::Frame& f : out) {
+          if (bus_off) break;  // a bus-off controller sends nothing
+          const std::uint8_t node = static_cast<std::uint8_t>(f.id & 0x7F);
+          for (const auto& d : drives) {
+            if (d.node() == node && d.faults.corrupt_rate > 0 &&
+                std::uniform_real_distribution<double>(0, 1)(rng) < d.faults.corrupt_rate) {
+              Corrupt(&f, rng);
+            }
+          }
+          can->Send(f);
+        }
+      }
       out.clear();
       can::Frame f;
       std::int64_t stamp = 0;
@@ -137,7 +188,7 @@ struct SimDrives::Impl {
       last = t;
       // Physics first, so the SYNC answers the state at its arrival.
       for (auto& d : drives) d.Step(now, dt, rng, &out);
-      if (got) {
+      if (got && !bus_off) {
         for (auto& d : drives) d.OnFrame(f, now, rng, &out);
       }
     }
@@ -197,6 +248,14 @@ struct SimDrives::Impl {
         if (s.faults.modbus_timeout) continue;  // the servo is silent: the master times out
         if (s.faults.drop_rate > 0 &&
             std::uniform_real_distribution<double>(0, 1)(rng) < s.faults.drop_rate) {
+          continue;
+        }
+        if (s.faults.corrupt_rate > 0 &&
+            std::uniform_real_distribution<double>(0, 1)(rng) < s.faults.corrupt_rate) {
+          // Garbage: a reply-sized run of random bytes (wrong transaction id, length, function).
+          std::uint8_t junk[12];
+          for (std::uint8_t& b : junk) b = static_cast<std::uint8_t>(rng());
+          if (send(fds[i].fd, junk, sizeof junk, MSG_NOSIGNAL) < 0) gone.push_back(fds[i].fd);
           continue;
         }
         modbus_mapping_t* m = maps[it - servos.begin()];
@@ -285,14 +344,17 @@ struct SimDrives::Impl {
       SimFault f;
       if (!ParseSimFaultType(type_text, &f.type))
         return "error unknown fault type '" + type_text + "'";
-      if (f.type != SimFault::Type::kEstop) {
+      if (!f.IsBusWide()) {
         in >> joint;
         f.joint = joint;
       }
       std::string arg;
       if (in >> arg) {
         try {
-          if (f.type == SimFault::Type::kDropFrames) f.rate = std::stod(arg);
+          if (f.type == SimFault::Type::kDropFrames || f.type == SimFault::Type::kCorruptFrames) {
+            f.rate = std::stod(arg);
+            if (!(f.rate > 0 && f.rate <= 1)) return "error rate must be in (0, 1]";
+          }
           if (f.type == SimFault::Type::kEmcy)
             f.code = static_cast<std::uint16_t>(std::stoul(arg, nullptr, 0));
         } catch (const std::exception&) {

@@ -5,7 +5,9 @@
 // runs one relay thread until destroyed. Members connect with VirtualCanBus (via OpenCanBus
 // "virtual:<path>"). Frames that are not 16 bytes or not valid are dropped and counted. A member
 // that cannot keep up (its socket buffer full) loses frames, as on a real bus under overload;
-// the hub never blocks on one member.
+// the hub never blocks on one member. Error frames (CAN_ERR_FLAG) a member sends are relayed
+// too: a simulated controller announces bus-off or a restart with them, and every member reads
+// them into its health() as a SocketCAN member would (a bus-off member refuses to send).
 //
 // Thread safety: the hub is internally synchronised; VirtualCanBus allows one sending and one
 // receiving thread.
@@ -13,6 +15,7 @@
 
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 
@@ -63,6 +66,8 @@ class VirtualCanBus final : public CanBus {
   int fd_ = -1;
   std::atomic<std::uint64_t> rx_{0}, tx_{0};
   std::atomic<bool> link_down_{false};
+  mutable std::mutex error_mu_;
+  CanHealth errors_;  ///< from error frames: bus_off, error_passive, error_warning, last_error
 };
 
 }  // namespace armeye

@@ -91,13 +91,27 @@ struct ModbusConfig {
 
 /// A fault the simulated drives inject.
 struct SimFault {
-  enum class Type { kDropFrames, kSilentHeartbeat, kEmcy, kModbusTimeout, kStuckEncoder, kEstop };
-  std::string joint;  ///< joint name; empty for kEstop
+  /// kCorruptFrames: CAN, the joint's frames go out with a wrong length and scrambled bytes;
+  /// Modbus, the servo answers with bytes that are no valid reply. kBusOff: the CAN bus goes
+  /// bus-off (an error frame to every node, then silence until cleared).
+  enum class Type {
+    kDropFrames,
+    kSilentHeartbeat,
+    kEmcy,
+    kModbusTimeout,
+    kStuckEncoder,
+    kEstop,
+    kCorruptFrames,
+    kBusOff
+  };
+  std::string joint;  ///< joint name; empty for kEstop and kBusOff
   Type type = Type::kEmcy;
   double after_s = -1.0;        ///< seconds after start; < 0 = not on a timer
   bool on_signal = false;       ///< armed by SIGUSR1 (SIGUSR2 clears every fault)
-  double rate = 1.0;            ///< kDropFrames: fraction of frames dropped
+  double rate = 1.0;            ///< kDropFrames, kCorruptFrames: fraction of frames affected
   std::uint16_t code = 0x2310;  ///< kEmcy: the error code sent (Modbus: the fault code)
+  /// kEstop and kBusOff concern every joint and name none.
+  bool IsBusWide() const { return type == Type::kEstop || type == Type::kBusOff; }
 };
 const char* ToString(SimFault::Type t);
 bool ParseSimFaultType(const std::string& text, SimFault::Type* type);

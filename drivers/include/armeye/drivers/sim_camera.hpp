@@ -33,6 +33,10 @@ struct SimCameraOptions {
   std::optional<PinholeCamera> camera;
   /// >= 0: after this many frames the camera stops delivering (Grab times out).
   int fail_after_frames = -1;
+  /// Fault injection at run time (simulation.camera.fault_file): read at every Grab. Missing or
+  /// empty: no fault. "missing": no frame is delivered (Grab times out). "late <ms>": every
+  /// frame is exposed <ms> later than it would be. Anything else: Grab fails naming the file.
+  std::string fault_file;
 
   bool IsValid(std::string* error) const;
 };
