@@ -4,15 +4,16 @@
 // It starts the simulated drives (its own `armeye sim drives`, so that it holds their control
 // socket) and armeyed on them over DDS (whatever CYCLONEDDS_URI and ROS_DOMAIN_ID say), then runs
 // N scan requests. Each run is one scenario chosen by the seed: a clean request, a drive fault
-// injected mid-scan through the control socket (EMCY, silent heartbeat, all frames dropped,
-// Modbus timeouts, e-stop), the drive process killed mid-scan and restarted on the same
-// endpoints, malformed and out-of-range requests, or DDS readers joining and leaving during a
-// request. For every fault it checks: reported on rt/armeye/status within 100 ms of its effect
-// (the effect comes after the configured detection time: heartbeat timeout, PDO timeout, Modbus
-// timeout x attempts), joints at rest afterwards, the request answered (no hang), the scan folder
-// readable with what was taken, armeyed alive, and the daemon active again after `clear` +
-// RECOVER (a killed drive process is restarted first). A clean request at the end checks that it
-// still serves.
+// injected mid-scan through the control socket (EMCY, silent heartbeat, all frames dropped or
+// corrupted, CAN bus-off, Modbus timeouts or garbage replies, a stuck encoder, e-stop), the drive
+// process killed mid-scan and restarted on the same endpoints, camera frames missing or late
+// (simulation.camera.fault_file), malformed and out-of-range requests, or DDS readers joining
+// and leaving during a request. For every fault it checks: reported on rt/armeye/status within 100
+// ms of its effect (the effect comes after the configured detection time: heartbeat timeout, PDO
+// timeout, Modbus timeout x attempts), joints at rest afterwards, the request answered (no hang),
+// the scan folder readable with what was taken, armeyed alive, and the daemon active again after
+// `clear` + RECOVER (a killed drive process is restarted first). A clean request at the end checks
+// that it still serves.
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -68,9 +69,10 @@ struct CampaignOptions {
 /// Every scenario a run may be.
 const std::vector<std::string>& ScenarioNames() {
   static const std::vector<std::string> names = {
-      "clean",          "malformed",         "dds_churn",       "estop",
-      "emcy",           "silent_heartbeat",  "drop_frames_can", "kill_drives",
-      "modbus_timeout", "drop_frames_modbus"};
+      "clean",          "malformed",          "dds_churn",       "estop",
+      "emcy",           "silent_heartbeat",   "drop_frames_can", "kill_drives",
+      "modbus_timeout", "drop_frames_modbus", "stuck_encoder",   "corrupt_frames_can",
+      "bus_off",        "modbus_garbage",     "camera_missing",  "camera_late"};
   return names;
 }
 
@@ -198,7 +200,22 @@ struct Scenario {
   std::string name;     ///< "clean", "emcy", "kill_drives", "malformed", ...
   std::string command;  ///< control-socket command for drive faults
   double effect_s = 0;  ///< when the fault takes effect after injection (detection time)
+  /// stuck_encoder: the effect starts when the stuck joint next moves (observed at the drives).
+  std::string wait_for_motion_of;
+  /// camera_*: what is written to simulation.camera.fault_file instead of a drive command.
+  std::string camera_fault;
 };
+
+Scenario Make(std::string name, std::string command, double effect_s,
+              std::string wait_for_motion_of = {}, std::string camera_fault = {}) {
+  Scenario s;
+  s.name = std::move(name);
+  s.command = std::move(command);
+  s.effect_s = effect_s;
+  s.wait_for_motion_of = std::move(wait_for_motion_of);
+  s.camera_fault = std::move(camera_fault);
+  return s;
+}
 
 struct FaultStats {
   int injected = 0, reported = 0, in_time = 0, recovered = 0;
@@ -242,6 +259,12 @@ class Campaign {
     AbsolutizePaths(root, source.parent_path());
     for (const std::string& a : o_.set) SetKey(root, a);
     root["simulation"]["spawn_drives"] = false;  // the campaign holds the drives itself
+    camera_fault_file_ = work_ / "camera-fault";
+    fs::remove(camera_fault_file_);
+    root["simulation"]["camera"]["fault_file"] = camera_fault_file_.string();
+    capture_timeout_s_ = root["scanner"]["capture_timeout_s"]
+                             ? root["scanner"]["capture_timeout_s"].as<double>()
+                             : 2.0;
     config_ = work_ / "campaign.yaml";
     std::ofstream(config_) << YAML::Dump(root) << "\n";
     bus_ = LoadBusConfig(config_.string());
@@ -289,22 +312,40 @@ class Campaign {
     auto joint = [&](const std::vector<std::string>& names) {
       return names[std::uniform_int_distribution<std::size_t>(0, names.size() - 1)(rng_)];
     };
-    all.push_back({"clean", "", 0});
-    all.push_back({"malformed", "", 0});
-    all.push_back({"dds_churn", "", 0});
-    all.push_back({"estop", "fault estop", 0});
+    all.push_back(Make("clean", "", 0));
+    all.push_back(Make("malformed", "", 0));
+    all.push_back(Make("dds_churn", "", 0));
+    all.push_back(Make("estop", "fault estop", 0));
     if (!can_joints_.empty()) {
       const std::string j = joint(can_joints_);
-      all.push_back({"emcy", "fault emcy " + j + " 0x2310", 0});
-      all.push_back({"silent_heartbeat", "fault silent_heartbeat " + j, hb});
-      all.push_back({"drop_frames_can", "fault drop_frames " + j + " 1.0", pdo});
-      all.push_back({"kill_drives", "", std::min(hb, modbus_joints_.empty() ? hb : mb)});
+      all.push_back(Make("emcy", "fault emcy " + j + " 0x2310", 0));
+      all.push_back(Make("silent_heartbeat", "fault silent_heartbeat " + j, hb));
+      all.push_back(Make("drop_frames_can", "fault drop_frames " + j + " 1.0", pdo));
+      all.push_back(Make("kill_drives", "", std::min(hb, modbus_joints_.empty() ? hb : mb)));
     }
     if (!modbus_joints_.empty()) {
       const std::string j = joint(modbus_joints_);
-      all.push_back({"modbus_timeout", "fault modbus_timeout " + j, mb});
-      all.push_back({"drop_frames_modbus", "fault drop_frames " + j + " 1.0", mb});
+      all.push_back(Make("modbus_timeout", "fault modbus_timeout " + j, mb));
+      all.push_back(Make("drop_frames_modbus", "fault drop_frames " + j + " 1.0", mb));
+      all.push_back(Make("modbus_garbage", "fault corrupt_frames " + j + " 1.0", mb));
     }
+    if (!can_joints_.empty()) {
+      const std::string j = joint(can_joints_);
+      all.push_back(Make("corrupt_frames_can", "fault corrupt_frames " + j + " 1.0", pdo));
+      all.push_back(Make("bus_off", "fault bus_off", 0));
+    }
+    {
+      std::vector<std::string> any = can_joints_;
+      any.insert(any.end(), modbus_joints_.begin(), modbus_joints_.end());
+      const std::string j = joint(any);
+      // Detected by the stuck-encoder check (250 ms) or the following error, on the next move.
+      all.push_back(Make("stuck_encoder", "fault stuck_encoder " + j, 0.25, j));
+    }
+    // The next capture after the injection waits capture_timeout_s for its frame; the capture in
+    // progress is not affected (a pose takes well under a second).
+    all.push_back(Make("camera_missing", "", capture_timeout_s_ + 1.0, "", "missing"));
+    all.push_back(
+        {"camera_late", "", 0, "", "late " + std::to_string(int(100 * capture_timeout_s_))});
     if (!o_.scenarios.empty()) {
       std::erase_if(all, [&](const Scenario& s) {
         return std::find(o_.scenarios.begin(), o_.scenarios.end(), s.name) == o_.scenarios.end();
@@ -324,9 +365,10 @@ class Campaign {
       for (daemon::ClientSample& s : client_->Poll(0.01)) {
         if (s.kind == daemon::ClientSample::Kind::kStatus) {
           status_ = s.status;
-          if (!s.status.fault.empty() && watching_fault_ && !fault_seen_) {
-            fault_seen_ = Clock::now();
-          }
+          const bool reported = watching_failed_requests_
+                                    ? s.status.requests_failed > failed_before_
+                                    : !s.status.fault.empty();
+          if (reported && watching_fault_ && !fault_seen_) fault_seen_ = Clock::now();
         } else if (s.kind == daemon::ClientSample::Kind::kResult) {
           results_[s.result.request_id].push_back(s.result);
         }
@@ -459,6 +501,7 @@ class Campaign {
     }
     if (s.name == "malformed") return Malformed(id);
     if (s.name == "dds_churn") return Churn(id);
+    if (s.name == "camera_late") return LateFrames(id, s);
     DriveFault(id, s);
   }
 
@@ -529,6 +572,22 @@ class Campaign {
     }
   }
 
+  std::size_t JointIndex(const std::string& name) const {
+    for (std::size_t i = 0; i < bus_.joints.size(); ++i) {
+      if (bus_.joints[i].name == name) return i;
+    }
+    return bus_.joints.size();
+  }
+
+  /// Frames late by a quarter of the capture timeout: tolerated, the request succeeds and the
+  /// scan is whole (poses come from the encoders at each exposure, however late).
+  void LateFrames(const std::string& id, const Scenario& s) {
+    std::ofstream(camera_fault_file_) << s.camera_fault << "\n";
+    const ResultStatus st = CleanRequest(id);
+    fs::remove(camera_fault_file_);
+    if (st == ResultStatus::kOk) ++late_tolerated_;
+  }
+
   void DriveFault(const std::string& id, const Scenario& s) {
     FaultStats& stats = faults_[s.name];
     if (Status st = Send(id, Mode()); !st) return Failure(id, st.message());
@@ -539,9 +598,14 @@ class Campaign {
     }
     const double delay_s = std::uniform_real_distribution<double>(0.3, 2.5)(rng_);
     Pump(delay_s);
+    const bool camera = !s.camera_fault.empty();
+    watching_failed_requests_ = camera;  // a camera fault fails the request, not the daemon
+    failed_before_ = status_ ? status_->requests_failed : 0;
+    const std::vector<double> before =
+        s.wait_for_motion_of.empty() ? std::vector<double>() : DrivePositions();
     watching_fault_ = true;
     fault_seen_.reset();
-    const auto injected = Clock::now();
+    auto injected = Clock::now();
     ++stats.injected;
     ++faults_injected_;
     std::string modbus_endpoint;
@@ -549,11 +613,27 @@ class Campaign {
       modbus_endpoint = drives_->modbus_tcp();
       ::kill(drives_->pid(), SIGKILL);
       (void)drives_->Stop();  // reaps it
+    } else if (camera) {
+      std::ofstream(camera_fault_file_) << s.camera_fault << "\n";
     } else {
       std::string answer;
       if (Status st = drives_->Command(s.command, &answer); !st || answer.rfind("ok", 0) != 0) {
         watching_fault_ = false;
         return Failure(id, "injecting '" + s.command + "': " + (st ? answer : st.message()));
+      }
+    }
+    if (!s.wait_for_motion_of.empty()) {
+      // The effect begins when the stuck joint is next commanded to move (true axis, at the
+      // drives); the joint's index in the status answer is its index in the configuration.
+      const std::size_t k = JointIndex(s.wait_for_motion_of);
+      const auto t0 = Clock::now();
+      while (!fault_seen_ && Since(t0) < 10.0 && CheckAlive(id)) {
+        const std::vector<double> now = DrivePositions();
+        if (k < now.size() && k < before.size() && std::abs(now[k] - before[k]) > 1e-3) {
+          injected = Clock::now();
+          break;
+        }
+        Pump(0.005);
       }
     }
     // Reported within 100 ms of the effect?
@@ -591,13 +671,30 @@ class Campaign {
       }
       return;
     }
+    if (camera && r->message.find("sim camera: no frame within") == std::string::npos) {
+      Failure(id, "the request after " + s.name + " does not name the camera: " + r->message);
+    }
     std::string why;
     const bool nothing_taken = r->message.find("(0 of ") != std::string::npos;
     if (!nothing_taken && !ScanKept(*r, &why)) {
       ++lost_scans_;
       Failure(id, "scan after " + s.name + " not kept: " + why);
     }
-    // Recover: clear the fault (or restart the drives), RECOVER, active again.
+    // Recover: clear the fault (or restart the drives), RECOVER, active again. A camera fault
+    // leaves the daemon active: the next request must simply succeed.
+    if (camera) {
+      fs::remove(camera_fault_file_);
+      const ResultStatus next = WaitState(daemon::LifecycleState::kActive, 5.0)
+                                    ? CleanRequest(id + "-next")
+                                    : ResultStatus::kFailed;
+      if (next == ResultStatus::kOk) {
+        ++stats.recovered;
+        ++recovered_;
+      } else {
+        Failure(id, "the request after " + s.name + " was cleared did not succeed");
+      }
+      return;
+    }
     if (s.name == "kill_drives") {
       try {
         StartDrives(modbus_endpoint);
@@ -646,6 +743,7 @@ class Campaign {
             {"hangs", hangs_},
             {"lost_scans", lost_scans_},
             {"clean_requests_ok", clean_ok_},
+            {"late_frame_requests_ok", late_tolerated_},
             {"malformed_sent", malformed_sent_},
             {"malformed_rejected", malformed_rejected_},
             {"dds_readers_joined", readers_joined_},
@@ -666,6 +764,11 @@ class Campaign {
   std::unique_ptr<daemon::DdsNode> node_;
   std::unique_ptr<daemon::ClientEndpoint> client_;
   std::optional<daemon::StatusReport> status_;
+  fs::path camera_fault_file_;
+  double capture_timeout_s_ = 2.0;
+  bool watching_failed_requests_ = false;
+  std::uint32_t failed_before_ = 0;
+  int late_tolerated_ = 0;
   std::map<std::string, std::vector<daemon::ScanResult>> results_;
   bool watching_fault_ = false;
   std::optional<Clock::time_point> fault_seen_;

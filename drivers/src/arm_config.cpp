@@ -430,9 +430,9 @@ RobotConfig LoadRobotConfig(const std::filesystem::path& file, const RobotOverri
       }
     }
     if (const YAML::Node sc2 = sim["camera"]; r.Map(sc2, "simulation.camera")) {
-      r.CheckKeys(sc2, "simulation.camera",
-                  {"fps", "sensor_noise", "projector", "threads", "fail_after_frames",
-                   "fault_file"});
+      r.CheckKeys(
+          sc2, "simulation.camera",
+          {"fps", "sensor_noise", "projector", "threads", "fail_after_frames", "fault_file"});
       SimCameraOptions& o = c.sim_camera;
       o.fps = r.Number(sc2, "fps", "simulation.camera", o.fps);
       o.sensor_noise = r.Get<bool>(sc2, "sensor_noise", "simulation.camera", o.sensor_noise);

@@ -166,7 +166,8 @@ Status VirtualCanBus::Send(const can::Frame& frame) {
   if (!frame.IsValid(&error)) return Status::Error(name_ + ": send: " + error);
   if (!frame.error) {
     std::lock_guard<std::mutex> lock(error_mu_);
-    if (errors_.bus_off) return Status::Error(name_ + ": send " + can::ToString(frame) + ": bus-off");
+    if (errors_.bus_off)
+      return Status::Error(name_ + ": send " + can::ToString(frame) + ": bus-off");
   }
   const can::WireFrame w = can::EncodeWire(frame);
   const ssize_t n = send(fd_, w.data(), w.size(), MSG_DONTWAIT | MSG_NOSIGNAL);

@@ -125,8 +125,8 @@ Status ModbusJointBus::Transact(std::size_t j, const char* what, F request) {
   const std::string failure = std::string(what) + " failed after " +
                               std::to_string(config_.retries + 1) + " attempts (timeout " +
                               std::to_string(config_.timeout_ms) + " ms): " + last;
-  silent_units_.emplace_back(unit, "unit " + std::to_string(unit) + " silent this cycle (" +
-                                       failure + ")");
+  silent_units_.emplace_back(
+      unit, "unit " + std::to_string(unit) + " silent this cycle (" + failure + ")");
   return Status::Error(who + ": " + failure);
 }
 

@@ -138,7 +138,8 @@ TEST_P(ModbusJoints, GarbageRepliesAreReportedAfterTheRetriesNamingTheServo) {
   std::vector<JointState> st;
   const Status s = joints_->Read(&st);
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("joint j5 (Modbus unit 5): read registers failed after 2 attempts (timeout 50 ms): Invalid data"),
+  EXPECT_NE(s.message().find("joint j5 (Modbus unit 5): read registers failed after 2 attempts "
+                             "(timeout 50 ms): Invalid data"),
             std::string::npos)
       << s.message();
   EXPECT_FALSE(st[0].fault);  // j4 answers (and holds the e-stop input: it is read)
