@@ -169,10 +169,48 @@ class DaemonProcess {
     return exit_code_;
   }
 
+  pid_t pid() const { return pid_; }
+
  private:
   pid_t pid_ = -1;
   int exit_code_ = -1;
 };
+
+/// What a process holds, from /proc/<pid>: resident memory, open descriptors, threads.
+struct ProcessUsage {
+  double rss_mb = 0;
+  int fds = 0;
+  int threads = 0;
+  bool valid = false;
+};
+
+ProcessUsage UsageOf(pid_t pid) {
+  ProcessUsage u;
+  if (pid <= 0) return u;
+  const fs::path proc = "/proc/" + std::to_string(pid);
+  std::ifstream status(proc / "status");
+  std::string key;
+  while (status >> key) {
+    if (key == "VmRSS:") {
+      double kb = 0;
+      status >> kb;
+      u.rss_mb = kb / 1024.0;
+    } else if (key == "Threads:") {
+      status >> u.threads;
+    }
+  }
+  std::error_code ec;
+  for (auto it = fs::directory_iterator(proc / "fd", ec); !ec && it != fs::directory_iterator();
+       it.increment(ec)) {
+    ++u.fds;
+  }
+  u.valid = u.rss_mb > 0 && u.threads > 0 && !ec;
+  return u;
+}
+
+nlohmann::json ToJson(const ProcessUsage& u) {
+  return {{"rss_mb", u.rss_mb}, {"fds", u.fds}, {"threads", u.threads}};
+}
 
 std::string FindArmeyed(const std::string& given) {
   if (!given.empty()) return given;
@@ -233,12 +271,15 @@ class Campaign {
       ++runs_;
       RunOne(i, s);
       if (!CheckAlive("run " + std::to_string(i) + " (" + s.name + ")")) break;
+      if (i + 1 == kSoakBaselineRuns) baseline_ = Settled();
     }
     // It still serves.
     if (daemon_alive_) {
       const ResultStatus st = CleanRequest("final");
       if (st != ResultStatus::kOk)
         Failure("final", "the clean request after the campaign did not succeed");
+      final_ = Settled();
+      CheckSoak();
     }
     return Report();
   }
@@ -723,6 +764,31 @@ class Campaign {
     }
   }
 
+  /// Soak (issue 10): armeyed's usage once idle after the first kSoakBaselineRuns runs and at
+  /// the end. RSS may not grow by more than 10%; descriptors and threads may not grow at all
+  /// beyond a small allowance for DDS discovery (a leak grows with every run).
+  static constexpr int kSoakBaselineRuns = 10;
+  ProcessUsage Settled() {
+    Pump(1.0);  // let a stop or restart finish
+    return UsageOf(daemon_->pid());
+  }
+  void CheckSoak() {
+    if (!baseline_.valid || !final_.valid) return;
+    if (final_.rss_mb > 1.10 * baseline_.rss_mb) {
+      Failure("soak", "armeyed RSS grew from " + std::to_string(baseline_.rss_mb) + " MB after " +
+                          std::to_string(kSoakBaselineRuns) + " runs to " +
+                          std::to_string(final_.rss_mb) + " MB (> 10%)");
+    }
+    if (final_.fds > baseline_.fds + 2) {
+      Failure("soak", "armeyed file descriptors grew from " + std::to_string(baseline_.fds) +
+                          " to " + std::to_string(final_.fds));
+    }
+    if (final_.threads > baseline_.threads + 1) {
+      Failure("soak", "armeyed threads grew from " + std::to_string(baseline_.threads) + " to " +
+                          std::to_string(final_.threads));
+    }
+  }
+
   nlohmann::json Report() const {
     nlohmann::json by = nlohmann::json::object();
     for (const auto& [name, st] : faults_) {
@@ -748,6 +814,10 @@ class Campaign {
             {"malformed_rejected", malformed_rejected_},
             {"dds_readers_joined", readers_joined_},
             {"by_fault", by},
+            {"soak", baseline_.valid ? nlohmann::json{{"after_runs", kSoakBaselineRuns},
+                                                      {"baseline", ToJson(baseline_)},
+                                                      {"final", ToJson(final_)}}
+                                     : nlohmann::json(nullptr)},
             {"failures", failures_},
             {"work_dir", work_.string()}};
   }
@@ -769,6 +839,7 @@ class Campaign {
   bool watching_failed_requests_ = false;
   std::uint32_t failed_before_ = 0;
   int late_tolerated_ = 0;
+  ProcessUsage baseline_, final_;
   std::map<std::string, std::vector<daemon::ScanResult>> results_;
   bool watching_fault_ = false;
   std::optional<Clock::time_point> fault_seen_;

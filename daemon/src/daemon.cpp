@@ -94,6 +94,12 @@ Daemon::Daemon(DaemonConfig config, DaemonParts parts, DdsNode& dds, ServiceNoti
 Daemon::~Daemon() {
   if (state() != LifecycleState::kFinalized) Shutdown(2.0);
   if (worker_.joinable()) worker_.join();
+  {
+    std::lock_guard<std::mutex> lock(recover_mutex_);
+    recover_stop_ = true;
+    recover_cv_.notify_one();
+  }
+  if (recover_thread_.joinable()) recover_thread_.join();
 }
 
 LifecycleState Daemon::state() const {
@@ -208,6 +214,7 @@ Status Daemon::Recover() {
   if (s != LifecycleState::kError) return Status::Ok();
   if (parts_.arm) {
     std::lock_guard<std::mutex> lock(arm_mutex_);
+    if (shutdown_) return Status::Error("armeyed is shutting down");
     if (Status st = parts_.arm->ResetFaults(); !st) return st;
     std::vector<JointState> joints;
     if (Status st = parts_.arm->Read(&joints); !st) return st;
@@ -216,9 +223,51 @@ Status Daemon::Recover() {
       return st;
     }
   }
+  if (shutdown_) return Status::Error("armeyed is shutting down");
   job_cancel_ = false;
   SetState(LifecycleState::kActive);
   return Status::Ok();
+}
+
+void Daemon::RecoverInBackground(const ScanRequest& r) {
+  if (recovering_) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++report_.requests_rejected;
+      ++version_;
+    }
+    return Respond(r, ResultStatus::kBusy, "recover: a recovery is already running");
+  }
+  recovering_ = true;
+  std::lock_guard<std::mutex> lock(recover_mutex_);
+  recover_pending_ = r;
+  if (!recover_thread_.joinable()) recover_thread_ = std::thread([this] { RecoverLoop(); });
+  recover_cv_.notify_one();
+}
+
+void Daemon::RecoverLoop() {
+  for (;;) {
+    ScanRequest r;
+    {
+      std::unique_lock<std::mutex> lock(recover_mutex_);
+      recover_cv_.wait(lock, [&] { return recover_stop_ || recover_pending_.has_value(); });
+      if (recover_stop_) return;
+      r = *recover_pending_;
+      recover_pending_.reset();
+    }
+    const Status s = Recover();
+    if (s) {
+      Respond(r, ResultStatus::kOk, "recovered: active");
+    } else {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        ++report_.requests_rejected;
+        ++version_;
+      }
+      Respond(r, ResultStatus::kFailed, "recover: " + s.message());
+    }
+    recovering_ = false;
+  }
 }
 
 void Daemon::Respond(const ScanRequest& r, ResultStatus status, const std::string& message) {
@@ -253,6 +302,9 @@ void Daemon::Answer(const ScanRequest& r) {
   std::string error;
   if (!ValidateRequest(r, w, h, &error)) return reject(ResultStatus::kRejected, error);
   if (r.mode == static_cast<int>(ScanMode::kRecover)) {
+    if (parts_.arm && (recovering_ || state() == LifecycleState::kError)) {
+      return RecoverInBackground(r);
+    }
     const LifecycleState before = state();
     const Status s = Recover();
     if (!s) return reject(ResultStatus::kFailed, "recover: " + s.message());
@@ -421,12 +473,17 @@ void Daemon::Cycle() {
   const LifecycleState s = state();
   if (parts_.arm && s != LifecycleState::kUnconfigured && s != LifecycleState::kFinalized) {
     Status read;
+    bool have_read = false;
     {
-      std::lock_guard<std::mutex> lock(arm_mutex_);
-      read = parts_.arm->Read(&joint_buffer_);
+      // A recovery in progress holds the joints: skip reading them this cycle.
+      std::unique_lock<std::mutex> lock(arm_mutex_, std::try_to_lock);
+      if (lock.owns_lock()) {
+        read = parts_.arm->Read(&joint_buffer_);
+        have_read = true;
+      }
     }
     if (!read && s != LifecycleState::kError) Fault(read.message());
-    if (Seconds(now - last_joints_) >= 1.0 / config_.joint_states_rate_hz - 1e-4 &&
+    if (have_read && Seconds(now - last_joints_) >= 1.0 / config_.joint_states_rate_hz - 1e-4 &&
         joint_buffer_.size() == parts_.arm->size()) {
       last_joints_ = now;
       JointStates j;
@@ -475,6 +532,12 @@ bool Daemon::Shutdown(double grace_s) {
   if (notifier_) notifier_->Stopping("stopping: motion stopped, drives disabled");
   job_cancel_ = true;
   shutdown_ = true;
+  {
+    std::lock_guard<std::mutex> lock(recover_mutex_);
+    recover_stop_ = true;  // a recovery in progress finishes (it sees shutdown_ and gives up)
+    recover_cv_.notify_one();
+  }
+  if (recover_thread_.joinable()) recover_thread_.join();
   if (parts_.arm) {
     std::lock_guard<std::mutex> lock(arm_mutex_);
     parts_.arm->Disable();

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <map>
 #include <optional>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -100,6 +101,7 @@ class RunningDaemon {
 
   Daemon& daemon() { return *daemon_; }
   IdealJointBus* arm() { return arm_; }
+  Status Send(const ScanRequest& r) { return client_->Send(r); }
   std::vector<ClientSample> samples;
 
  private:
@@ -401,6 +403,68 @@ TEST(Daemon, JointFaultStopsMotionPublishesTheFaultAndRecoversOnRequest) {
   EXPECT_EQ(recovered.status, ResultStatus::kOk) << recovered.message;
   EXPECT_EQ(d.daemon().state(), LifecycleState::kActive);
   EXPECT_EQ(d.Request({"door-y", 0, 0, 0, 0}).status, ResultStatus::kOk);
+}
+
+/// An ideal arm whose re-enable takes a while, like a robot restarting its drives.
+class SlowRecoveryBus : public JointBus {
+ public:
+  explicit SlowRecoveryBus(std::unique_ptr<JointBus> inner) : inner_(std::move(inner)) {}
+  std::size_t size() const override { return inner_->size(); }
+  const std::vector<std::string>& names() const override { return inner_->names(); }
+  Status Open() override { return inner_->Open(); }
+  Status Enable() override {
+    if (slow) std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    return inner_->Enable();
+  }
+  Status Disable() override { return inner_->Disable(); }
+  Status ResetFaults() override { return inner_->ResetFaults(); }
+  Status Read(std::vector<JointState>* s) override { return inner_->Read(s); }
+  Status Write(const std::vector<double>& t) override { return inner_->Write(t); }
+  void Close() override { inner_->Close(); }
+  IdealJointBus* ideal() { return dynamic_cast<IdealJointBus*>(inner_.get()); }
+  std::atomic<bool> slow{false};
+
+ private:
+  std::unique_ptr<JointBus> inner_;
+};
+
+TEST(Daemon, KeepsPublishingItsStatusWhileARecoveryRestartsTheDrives) {
+  const fs::path root = TempDir("slowrecover");
+  DaemonConfig config = TestConfig(root);
+  DaemonParts parts = MakeParts(config);
+  auto slow = std::make_unique<SlowRecoveryBus>(std::move(parts.arm));
+  SlowRecoveryBus* arm = slow.get();
+  ASSERT_NE(arm->ideal(), nullptr);
+  parts.arm = std::move(slow);
+  RunningDaemon d(config, std::move(parts));
+  ASSERT_TRUE(d.WaitForStatus(
+      [](const StatusReport& s) { return s.state == LifecycleState::kActive; }, 5.0));
+  arm->ideal()->InjectFault(1, "heartbeat lost");
+  ASSERT_TRUE(d.WaitForStatus(
+      [](const StatusReport& s) { return s.state == LifecycleState::kError; }, 5.0));
+  arm->slow = true;
+  d.samples.clear();
+  const ScanResult recovered = d.Request({"recover-slow", 3, 0, 0, 0});
+  EXPECT_EQ(recovered.status, ResultStatus::kOk) << recovered.message;
+  // 1.5 s at 5 status/s: the control loop kept cycling (a blocked loop publishes nothing and
+  // starves the systemd watchdog).
+  int during = 0;
+  for (const ClientSample& s : d.samples) {
+    if (s.kind == ClientSample::Kind::kResult && s.result.request_id == "recover-slow") break;
+    if (s.kind == ClientSample::Kind::kStatus) ++during;
+  }
+  EXPECT_GE(during, 4);
+  // A second RECOVER while one runs is refused, not queued behind it.
+  arm->ideal()->InjectFault(1, "heartbeat lost");
+  ASSERT_TRUE(d.WaitForStatus(
+      [](const StatusReport& s) { return s.state == LifecycleState::kError; }, 5.0));
+  ScanRequest first{"recover-a", 3, 0, 0, 0};
+  first.stamp_ns = RealtimeNowNs();
+  ASSERT_TRUE(d.Send(first).ok());
+  const ScanResult second = d.Request({"recover-b", 3, 0, 0, 0});
+  EXPECT_EQ(second.status, ResultStatus::kBusy) << second.message;
+  EXPECT_TRUE(d.WaitForStatus(
+      [](const StatusReport& s) { return s.state == LifecycleState::kActive; }, 5.0));
 }
 
 /// Acquisition that blocks until released or cancelled (a slow or stuck arm).

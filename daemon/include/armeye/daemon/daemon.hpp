@@ -11,7 +11,11 @@
 // state directory (also when acquisition or processing fails), pruned to the scan budget.
 //
 // Thread safety: Start, Cycle, Run, Activate, Deactivate, Recover and Shutdown are called from
-// one thread (the control thread); status() from any thread. The worker thread is internal.
+// one thread (the control thread); status() from any thread. The worker thread is internal, and
+// so is the recovery a RECOVER request starts from the error state: resetting and re-enabling
+// the drives (restarting the robot and its simulated drives) takes seconds, during which the
+// control loop keeps publishing its status and feeding the systemd watchdog (it skips reading
+// the joints while the recovery holds them).
 #pragma once
 
 #include <atomic>
@@ -19,6 +23,7 @@
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "armeye/daemon/config.hpp"
@@ -84,6 +89,9 @@ class Daemon {
   void SetState(LifecycleState s, const std::string& fault = "");
   void PublishStatusNow();
   void WorkerLoop();
+  /// A RECOVER request in the error state: Recover() on recover_thread_, answered when done.
+  void RecoverInBackground(const ScanRequest& r);
+  void RecoverLoop();
   ScanResult RunJob(const Job& job);
 
   DaemonConfig config_;
@@ -106,6 +114,14 @@ class Daemon {
   std::atomic<bool> job_cancel_{false};  // stops the running acquisition (fault, shutdown)
   std::atomic<bool> shutdown_{false};    // stops processing too
   std::thread worker_;
+  /// Lives from the first RECOVER to Shutdown: simulated drives a recovery spawns are children
+  /// of this thread, and PR_SET_PDEATHSIG would stop them if it exited.
+  std::thread recover_thread_;
+  std::mutex recover_mutex_;  // guards recover_pending_, recover_stop_
+  std::condition_variable recover_cv_;
+  std::optional<ScanRequest> recover_pending_;
+  bool recover_stop_ = false;
+  std::atomic<bool> recovering_{false};
 
   std::uint64_t published_version_ = ~0ull;
   std::chrono::steady_clock::time_point last_status_, last_joints_, last_cycle_;
