@@ -1,7 +1,7 @@
 // The fault campaign (armeye sim campaign) end to end: the simulated drives, armeyed on them over
-// loopback DDS, and a short campaign whose seed-chosen runs include drive faults mid-scan, a
-// killed drive process, malformed requests and DDS readers joining and leaving. Every check of
-// the campaign must hold. The bus timeouts are widened as in daemon_sim_test (a loaded 2-core CI
+// loopback DDS, and a short campaign with drive faults mid-scan (one needing a CiA 402 fault
+// reset), a killed drive process, Modbus garbage, CAN bus-off, a missing camera frame, malformed
+// requests and DDS readers joining and leaving. Every check of the campaign must hold. The bus timeouts are widened as in daemon_sim_test (a loaded 2-core CI
 // host otherwise starves the 20 ms Modbus timeout); the campaign measures detection against
 // whatever the configuration says.
 #include <gtest/gtest.h>
@@ -35,11 +35,15 @@ nlohmann::json RunCampaign(const std::string& scenarios, int runs, const fs::pat
 
 TEST(SimCampaign, DriveFaultsMidScanAreReportedStoppedAndRecoveredWithoutLosingTheScan) {
   const fs::path work = fs::temp_directory_path() / ("armeye_campaign_" + std::to_string(getpid()));
-  const nlohmann::json j = RunCampaign("silent_heartbeat,malformed,dds_churn", 3, work);
+  // One run of each: a drive fault, one that needs a fault reset (EMCY), a killed drive
+  // process, garbage on Modbus, bus-off, a missing camera frame, bad requests, DDS churn.
+  const nlohmann::json j = RunCampaign(
+      "silent_heartbeat,emcy,kill_drives,modbus_garbage,bus_off,camera_missing,malformed,dds_churn",
+      8, work);
   ASSERT_FALSE(j.is_null());
   std::cout << "[ measured ] " << j.dump() << "\n";
-  EXPECT_EQ(j["runs"], 3);
-  EXPECT_EQ(j["faults_injected"], 1);
+  EXPECT_EQ(j["runs"], 8);
+  EXPECT_EQ(j["faults_injected"], 6);
   EXPECT_EQ(j["malformed_rejected"], 4);
   EXPECT_GT(j["dds_readers_joined"], 0);
   EXPECT_EQ(j["crashes"], 0);

@@ -390,6 +390,11 @@ void ModbusServo::Step(double dt_s, bool estop) {
   } else if (!faults.stuck_encoder) {
     encoder_.stuck = false;
   }
+  since_traffic_s_ += dt_s;
+  if (enabled_ && since_traffic_s_ > kCommTimeoutS && fault_code_ == 0) {
+    fault_code_ = kCommLossFaultCode;
+    axis_.target = axis_.position;
+  }
   if (fault_code_ != 0 || estop) enabled_ = false;
   if (quick_stop_) axis_.target = axis_.position;
   axis_.Step(dt_s, enabled_);

@@ -113,7 +113,13 @@ class ModbusServo {
   void PublishFeedback(std::uint16_t* table, std::size_t size, std::mt19937_64& rng);
   /// Applies control word and target read from the register table after a write request.
   void ApplyCommand(const std::uint16_t* table, std::size_t size);
+  /// A request addressed to this unit arrived (read or write): feeds the watchdog.
+  void NoteTraffic() { since_traffic_s_ = 0.0; }
   void Step(double dt_s, bool estop);
+  /// Communication watchdog, as servo drives have: enabled and no request for this long, the
+  /// servo holds where it is and raises kCommLossFaultCode (it cannot be told to stop).
+  static constexpr double kCommTimeoutS = 0.15;
+  static constexpr std::uint16_t kCommLossFaultCode = 0x8130;  // as CiA 402's guarding error
 
   FaultState faults;
   const Axis& axis() const { return axis_; }
@@ -130,6 +136,7 @@ class ModbusServo {
   bool enabled_ = false;
   bool quick_stop_ = false;
   std::uint16_t fault_code_ = 0;
+  double since_traffic_s_ = 0.0;
 };
 
 }  // namespace armeye::sim

@@ -140,5 +140,38 @@ TEST(SimCanopenDrive, SendsTheMappedTpdoOnSyncOnlyWhenOperational) {
   EXPECT_EQ(cia402::DecodeStatusword(fb.statusword), cia402::State::kSwitchOnDisabled);
 }
 
+TEST(SimModbusServo, HoldsAndRaisesACommunicationFaultWhenTheMasterFallsSilent) {
+  const modbus::RegisterMap map;
+  ModbusServo servo(Joint(), map, 0.0);
+  std::uint16_t table[16] = {};
+  table[map.control_word] = modbus::kControlEnable;
+  const std::int32_t far_counts = 5000;
+  table[map.target] = static_cast<std::uint16_t>(far_counts >> 16);
+  table[map.target + 1] = static_cast<std::uint16_t>(far_counts & 0xFFFF);
+  servo.NoteTraffic();
+  servo.ApplyCommand(table, 16);
+  // Requests every 4 ms: it moves toward the target, enabled, no fault.
+  for (int i = 0; i < 50; ++i) {
+    servo.NoteTraffic();
+    servo.Step(0.004, false);
+  }
+  EXPECT_TRUE(servo.torque_on());
+  EXPECT_FALSE(servo.fault());
+  const double moving_at = servo.axis().position;
+  EXPECT_GT(moving_at, 0.0);
+  // Silence longer than the watchdog: it holds where it is and reports the fault.
+  for (int i = 0; i < 50; ++i) servo.Step(0.004, false);
+  EXPECT_TRUE(servo.fault());
+  EXPECT_FALSE(servo.torque_on());
+  const double held_at = servo.axis().position;
+  for (int i = 0; i < 50; ++i) servo.Step(0.004, false);
+  EXPECT_NEAR(servo.axis().position, held_at, 1.0);
+  EXPECT_LT(servo.axis().position, far_counts);
+  std::uint16_t feedback[16] = {};
+  std::mt19937_64 rng(1);
+  servo.PublishFeedback(feedback, 16, rng);
+  EXPECT_EQ(feedback[map.fault_code], ModbusServo::kCommLossFaultCode);
+}
+
 }  // namespace
 }  // namespace armeye::sim

@@ -212,6 +212,14 @@ struct SimDrives::Impl {
     const int estop_unit = config.modbus->estop_unit_id >= 0
                                ? config.modbus->estop_unit_id
                                : (servos.empty() ? -1 : servos.front().unit());
+    // Garbled answers: the real reply goes into a socket pair and is thrown away.
+    // Without them (no descriptors left), a garbled answer is not applied either.
+    int scratch_pair[2] = {-1, -1};
+    modbus_t* scratch = nullptr;
+    if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, scratch_pair) == 0) {
+      scratch = modbus_new_tcp("127.0.0.1", 0);
+      if (scratch) modbus_set_socket(scratch, scratch_pair[0]);
+    }
     std::uint8_t query[MODBUS_TCP_MAX_ADU_LENGTH];
     const int header = modbus_get_header_length(mb);
     std::int64_t last = MonotonicNowNs();
@@ -250,20 +258,28 @@ struct SimDrives::Impl {
             std::uniform_real_distribution<double>(0, 1)(rng) < s.faults.drop_rate) {
           continue;
         }
-        if (s.faults.corrupt_rate > 0 &&
-            std::uniform_real_distribution<double>(0, 1)(rng) < s.faults.corrupt_rate) {
-          // Garbage: a reply-sized run of random bytes (wrong transaction id, length, function).
-          std::uint8_t junk[12];
-          for (std::uint8_t& b : junk) b = static_cast<std::uint8_t>(rng());
-          if (send(fds[i].fd, junk, sizeof junk, MSG_NOSIGNAL) < 0) gone.push_back(fds[i].fd);
-          continue;
-        }
+        s.NoteTraffic();
         modbus_mapping_t* m = maps[it - servos.begin()];
         s.PublishFeedback(m->tab_registers, static_cast<std::size_t>(m->nb_registers), rng);
         if (unit == estop_unit && config.modbus->estop_discrete_input >= 0) {
           m->tab_input_bits[config.modbus->estop_discrete_input] = estop ? 1 : 0;
         }
-        modbus_reply(mb, query, n, m);
+        if (s.faults.corrupt_rate > 0 &&
+            std::uniform_real_distribution<double>(0, 1)(rng) < s.faults.corrupt_rate) {
+          // The request is understood and applied; the answer is garbled on the way back (a
+          // reply-sized run of random bytes: wrong transaction id, length, function).
+          if (scratch) {
+            modbus_reply(scratch, query, n, m);
+            std::uint8_t sink[MODBUS_TCP_MAX_ADU_LENGTH];
+            while (recv(scratch_pair[1], sink, sizeof sink, MSG_DONTWAIT) > 0) {
+            }
+          }
+          std::uint8_t junk[12];
+          for (std::uint8_t& b : junk) b = static_cast<std::uint8_t>(rng());
+          if (send(fds[i].fd, junk, sizeof junk, MSG_NOSIGNAL) < 0) gone.push_back(fds[i].fd);
+        } else {
+          modbus_reply(mb, query, n, m);
+        }
         const int fc = query[header];
         if (fc == MODBUS_FC_WRITE_SINGLE_REGISTER || fc == MODBUS_FC_WRITE_MULTIPLE_REGISTERS ||
             fc == MODBUS_FC_WRITE_AND_READ_REGISTERS) {
@@ -277,6 +293,10 @@ struct SimDrives::Impl {
     }
     for (int c : clients) close(c);
     for (modbus_mapping_t* m : maps) modbus_mapping_free(m);
+    if (scratch) modbus_free(scratch);
+    for (int fd : scratch_pair) {
+      if (fd >= 0) close(fd);
+    }
   }
 
   void ControlLoop() {
