@@ -38,6 +38,10 @@ struct CanOpenJointBus::Node {
 namespace {
 
 constexpr std::int64_t kStuckEncoderNs = 250'000'000;  // no count change while far from target
+/// "Far from the target" for the stuck-encoder check: 1 mrad (0.057 deg), under the smallest
+/// move of a scan (the thesis' 1 cm steps move a joint by 5-10 mrad; 10 mrad missed them) and
+/// well over encoder noise and the drives' steady-state error.
+constexpr double kStuckFarRad = 0.001;
 
 std::string Hex(std::uint32_t v, int digits) {
   char buf[16];
@@ -398,7 +402,7 @@ Status CanOpenJointBus::Cycle(std::vector<JointState>* states) {
             (n.last_emcy.empty() ? "" : ", " + n.last_emcy));
     }
     // Encoder stuck: enabled, far from the target, and not a single count of change.
-    const double far_counts = std::max(50.0, 0.01 * std::abs(jc.CountsPerRad()));
+    const double far_counts = std::max(50.0, kStuckFarRad * std::abs(jc.CountsPerRad()));
     if (st == cia402::State::kOperationEnabled && n.tpdo1_this_cycle &&
         std::abs(double(n.target) - n.position) > far_counts) {
       if (n.position != n.stuck_reference || n.stuck_since_ns == 0) {

@@ -252,6 +252,15 @@ TEST_F(CanOpenJoints, StuckEncoderIsReportedWhileMoving) {
   ExpectAllStopped();
 }
 
+TEST_F(CanOpenJoints, StuckEncoderIsReportedDuringAScanSizedMoveOfFiveMilliradians) {
+  ASSERT_TRUE(joints_->Enable().ok());
+  ASSERT_TRUE(sim_->InjectFault({"j2", SimFault::Type::kStuckEncoder}).ok());
+  const Status s = MoveUntilFault(0.0, 0.005, 250);  // 1 s of cycles
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("joint j2 (CAN node 2): encoder stuck"), std::string::npos)
+      << s.message();
+}
+
 TEST_F(CanOpenJoints, ReportsALostHubAsAFaultWithoutBlocking) {
   ASSERT_TRUE(joints_->Enable().ok());
   sim_.reset();  // the hub and the drives vanish

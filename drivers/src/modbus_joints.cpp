@@ -27,6 +27,10 @@ struct ModbusJointBus::Servo {
 namespace {
 
 constexpr std::int64_t kStuckEncoderNs = 250'000'000;
+/// "Far from the target" for the stuck-encoder check: 1 mrad (0.057 deg), under the smallest
+/// move of a scan (the thesis' 1 cm steps move a joint by 5-10 mrad; 10 mrad missed them) and
+/// well over encoder noise and the drives' steady-state error.
+constexpr double kStuckFarRad = 0.001;
 
 modbus_t* Ctx(void* p) {
   return static_cast<modbus_t*>(p);
@@ -237,7 +241,7 @@ Status ModbusJointBus::Read(std::vector<JointState>* states) {
             Hex(v.feedback.fault_code, 4) + ")");
     }
     const bool enabled = sw & modbus::kStatusEnabled;
-    const double far_counts = std::max(50.0, 0.01 * std::abs(jc.CountsPerRad()));
+    const double far_counts = std::max(50.0, kStuckFarRad * std::abs(jc.CountsPerRad()));
     if (s && enabled && !(v.control & modbus::kControlQuickStop) &&
         std::abs(double(v.target) - v.feedback.position_counts) > far_counts) {
       if (v.feedback.position_counts != v.stuck_reference || v.stuck_since_ns == 0) {

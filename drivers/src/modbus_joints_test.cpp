@@ -191,6 +191,15 @@ TEST_P(ModbusJoints, StuckEncoderIsReportedWhileMoving) {
       << s.message();
 }
 
+TEST_P(ModbusJoints, StuckEncoderIsReportedDuringAScanSizedMoveOfFiveMilliradians) {
+  ASSERT_TRUE(joints_->Enable().ok());
+  ASSERT_TRUE(sim_->InjectFault({"j4", SimFault::Type::kStuckEncoder}).ok());
+  const Status s = MoveUntilFault(0.005, 0.0, 250);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("joint j4 (Modbus unit 4): encoder stuck"), std::string::npos)
+      << s.message();
+}
+
 TEST_P(ModbusJoints, ReportsAVanishedServerAsAFaultWithoutBlocking) {
   std::vector<JointState> st;
   ASSERT_TRUE(joints_->Read(&st).ok());
