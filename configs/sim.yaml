@@ -93,6 +93,7 @@ simulation:
   spawn_drives: true
   drives:
     noise_counts: 0.5
+    realtime_priority: 25   # SCHED_FIFO when allowed: real drives do not share the host's CPU
     faults: []    # e.g. [{joint: shoulder, type: silent_heartbeat, after_s: 5}]
   # The simulated camera (camera.type: sim) renders this scene at FK(encoder readings) x hand-eye.
   scene: scenes/door/paint-lever.yaml   # relative to this file; armeye scan --scene replaces it

@@ -30,6 +30,7 @@
 #include <memory>
 #include <optional>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include <yaml-cpp/yaml.h>
@@ -488,27 +489,36 @@ class Campaign {
     }
   }
 
-  /// The drives' own axis positions ("status" on the control socket: "ok j1=<rad> j2=<rad> ...").
-  std::vector<double> DrivePositions() {
+  /// The drives' own (true) joint positions in rad, by joint name, from "status" on the control
+  /// socket ("ok <joint>=<motor counts>[(stuck)] ... [estop]").
+  std::map<std::string, double> DrivePositions() {
     std::string answer;
-    std::vector<double> out;
+    std::map<std::string, double> out;
     if (!drives_->Command("status", &answer)) return out;
-    for (std::size_t at = answer.find('='); at != std::string::npos;
-         at = answer.find('=', at + 1)) {
-      out.push_back(std::strtod(answer.c_str() + at + 1, nullptr));
+    std::istringstream in(answer);
+    std::string word;
+    while (in >> word) {
+      const std::size_t eq = word.find('=');
+      if (eq == std::string::npos) continue;
+      const std::string name = word.substr(0, eq);
+      const std::size_t k = JointIndex(name);
+      if (k >= bus_.joints.size()) continue;
+      out[name] = std::strtod(word.c_str() + eq + 1, nullptr) / bus_.joints[k].CountsPerRad();
     }
     return out;
   }
 
-  /// The fastest axis over 200 ms, measured at the drives (the daemon stops publishing joint
-  /// states once it stopped the robot, so its topic cannot say).
+  /// The fastest joint over 200 ms in rad/s, measured at the drives (the daemon stops
+  /// publishing joint states once it stopped the robot, so its topic cannot say).
   double MaxDriveSpeed() {
-    const std::vector<double> a = DrivePositions();
+    const std::map<std::string, double> a = DrivePositions();
     Pump(0.2);
-    const std::vector<double> b = DrivePositions();
+    const std::map<std::string, double> b = DrivePositions();
     double v = 0.0;
-    for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
-      v = std::max(v, std::abs(b[i] - a[i]) / 0.2);
+    for (const auto& [name, q] : b) {
+      if (const auto it = a.find(name); it != a.end()) {
+        v = std::max(v, std::abs(q - it->second) / 0.2);
+      }
     }
     return v;
   }
@@ -642,8 +652,8 @@ class Campaign {
     const bool camera = !s.camera_fault.empty();
     watching_failed_requests_ = camera;  // a camera fault fails the request, not the daemon
     failed_before_ = status_ ? status_->requests_failed : 0;
-    const std::vector<double> before =
-        s.wait_for_motion_of.empty() ? std::vector<double>() : DrivePositions();
+    const std::map<std::string, double> before =
+        s.wait_for_motion_of.empty() ? std::map<std::string, double>() : DrivePositions();
     watching_fault_ = true;
     fault_seen_.reset();
     auto injected = Clock::now();
@@ -664,13 +674,14 @@ class Campaign {
       }
     }
     if (!s.wait_for_motion_of.empty()) {
-      // The effect begins when the stuck joint is next commanded to move (true axis, at the
-      // drives); the joint's index in the status answer is its index in the configuration.
-      const std::size_t k = JointIndex(s.wait_for_motion_of);
+      // The effect begins when the stuck joint's true axis (at the drives) is 1 mrad from
+      // where its encoder froze: from then on the drivers' stuck check (1 mrad from the target,
+      // no count of change for 250 ms) can see it.
+      const std::string& j = s.wait_for_motion_of;
       const auto t0 = Clock::now();
       while (!fault_seen_ && Since(t0) < 10.0 && CheckAlive(id)) {
-        const std::vector<double> now = DrivePositions();
-        if (k < now.size() && k < before.size() && std::abs(now[k] - before[k]) > 1e-3) {
+        const std::map<std::string, double> now = DrivePositions();
+        if (now.count(j) && before.count(j) && std::abs(now.at(j) - before.at(j)) > 1e-3) {
           injected = Clock::now();
           break;
         }
@@ -699,7 +710,7 @@ class Campaign {
     // Motion stopped, measured at the drives (after a kill there are none: nothing moves).
     Pump(0.1);
     if (s.name != "kill_drives") {
-      if (const double v = MaxDriveSpeed(); v > 0.005) {
+      if (const double v = MaxDriveSpeed(); v > 1e-4) {
         Failure(id, "joints still moving at " + std::to_string(v) + " rad/s after " + s.name);
       }
     }

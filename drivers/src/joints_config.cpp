@@ -290,6 +290,9 @@ std::vector<std::string> BusConfig::Problems() const {
     if (!(f.rate > 0 && f.rate <= 1)) add(k + ".rate", "must be in (0, 1]");
   }
   if (!(simulation.noise_counts >= 0)) add("simulation.drives.noise_counts", "must be >= 0");
+  if (simulation.realtime_priority < 0 || simulation.realtime_priority > 99) {
+    add("simulation.drives.realtime_priority", "must be 0 (off) or 1..99");
+  }
   return p;
 }
 
@@ -411,9 +414,10 @@ BusConfig ParseBusConfig(const YAML::Node& root, const std::string& source,
     } else {
       r.Get(sim, "spawn_drives", "simulation", &c.simulation.spawn_drives);
       if (const YAML::Node drives = sim["drives"]) {
-        r.CheckKeys(drives, "simulation.drives", {"noise_counts", "faults"});
+        r.CheckKeys(drives, "simulation.drives", {"noise_counts", "realtime_priority", "faults"});
         if (drives.IsMap()) {
           r.Get(drives, "noise_counts", "simulation.drives", &c.simulation.noise_counts);
+          r.Get(drives, "realtime_priority", "simulation.drives", &c.simulation.realtime_priority);
           const YAML::Node faults = drives["faults"];
           if (faults && !faults.IsSequence())
             r.Problem("simulation.drives.faults", "must be a list");

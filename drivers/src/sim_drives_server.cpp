@@ -3,6 +3,8 @@
 #include <modbus.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <pthread.h>
+#include <sched.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
@@ -502,6 +504,15 @@ Status SimDrives::Start(const BusConfig& config, const SimDrivesOptions& options
   Impl* p = impl.get();
   if (p->can) p->can_thread = std::thread([p] { p->CanLoop(); });
   if (p->mb) p->modbus_thread = std::thread([p] { p->ModbusLoop(); });
+  if (const int prio = config.simulation.realtime_priority; prio > 0) {
+    // Best effort (needs CAP_SYS_NICE or an rtprio limit); the threads block in poll/recv, so
+    // they never hold a core for longer than one frame's work.
+    sched_param sp{};
+    sp.sched_priority = prio;
+    for (std::thread* t : {&p->can_thread, &p->modbus_thread}) {
+      if (t->joinable()) pthread_setschedparam(t->native_handle(), SCHED_FIFO, &sp);
+    }
+  }
   p->control_thread = std::thread([p] { p->ControlLoop(); });
   out->reset(new SimDrives(std::move(impl)));
   return Status::Ok();

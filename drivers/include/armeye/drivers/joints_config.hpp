@@ -119,6 +119,10 @@ bool ParseSimFaultType(const std::string& text, SimFault::Type* type);
 struct SimulationConfig {
   bool spawn_drives = false;
   double noise_counts = 0.0;  ///< encoder noise, standard deviation in counts
+  /// > 0: the drives' bus threads run SCHED_FIFO at this priority when the system allows it.
+  /// Real drives compute on their own processors; on a loaded host a simulated drive that is
+  /// not scheduled for 40 ms goes silent on the bus like a failing one would.
+  int realtime_priority = 0;
   std::vector<SimFault> faults;
 };
 
