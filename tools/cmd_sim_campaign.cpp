@@ -548,12 +548,40 @@ class Campaign {
     const std::string id = "c" + std::to_string(o_.seed) + "-" + std::to_string(i) + "-" + s.name;
     if (s.name == "clean") {
       if (CleanRequest(id) == ResultStatus::kOk) ++clean_ok_;
-      return;
+    } else if (s.name == "malformed") {
+      Malformed(id);
+    } else if (s.name == "dds_churn") {
+      Churn(id);
+    } else if (s.name == "camera_late") {
+      LateFrames(id, s);
+    } else {
+      DriveFault(id, s);
     }
-    if (s.name == "malformed") return Malformed(id);
-    if (s.name == "dds_churn") return Churn(id);
-    if (s.name == "camera_late") return LateFrames(id, s);
-    DriveFault(id, s);
+    Restore(id);
+  }
+
+  /// A run that left armeyed in error (a fault nobody injected, or a recovery that failed) is a
+  /// failure of that run; the next run starts from an active daemon again (clear, RECOVER), so
+  /// that one failure is counted once and not in every run after it.
+  void Restore(const std::string& id) {
+    Pump(0.05);
+    if (!daemon_alive_ || !status_ || status_->state != daemon::LifecycleState::kError) return;
+    ++unexpected_faults_;
+    std::string drives;
+    (void)drives_->Command("status", &drives);
+    Failure(id, "armeyed left in error: " + status_->fault + " (drives: " + drives + ")");
+    std::string answer;
+    (void)drives_->Command("clear", &answer);
+    for (int attempt = 0; attempt < 3 && daemon_alive_; ++attempt) {
+      const std::string rid = id + "-restore" + std::to_string(attempt);
+      if (!Send(rid, static_cast<int>(ScanMode::kRecover))) return;
+      const auto rr = WaitResult(rid, 15.0);
+      if (rr && rr->status == ResultStatus::kOk &&
+          WaitState(daemon::LifecycleState::kActive, 5.0)) {
+        return;
+      }
+      Pump(1.0);
+    }
   }
 
   void Malformed(const std::string& id) {
@@ -821,6 +849,7 @@ class Campaign {
             {"lost_scans", lost_scans_},
             {"clean_requests_ok", clean_ok_},
             {"late_frame_requests_ok", late_tolerated_},
+            {"unexpected_faults", unexpected_faults_},
             {"malformed_sent", malformed_sent_},
             {"malformed_rejected", malformed_rejected_},
             {"dds_readers_joined", readers_joined_},
@@ -850,6 +879,7 @@ class Campaign {
   bool watching_failed_requests_ = false;
   std::uint32_t failed_before_ = 0;
   int late_tolerated_ = 0;
+  int unexpected_faults_ = 0;  ///< runs that left armeyed in error without an injected fault
   ProcessUsage baseline_, final_;
   std::map<std::string, std::vector<daemon::ScanResult>> results_;
   bool watching_fault_ = false;

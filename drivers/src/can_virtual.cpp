@@ -2,6 +2,8 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <pthread.h>
+#include <sched.h>
 #include <sys/eventfd.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -77,6 +79,12 @@ VirtualCanHub::~VirtualCanHub() {
   close(listen_fd_);
   close(wake_fd_);
   unlink(path_.c_str());
+}
+
+bool VirtualCanHub::SetRealtimePriority(int priority) {
+  sched_param sp{};
+  sp.sched_priority = priority;
+  return thread_.joinable() && pthread_setschedparam(thread_.native_handle(), SCHED_FIFO, &sp) == 0;
 }
 
 void VirtualCanHub::Run() {

@@ -358,6 +358,8 @@ struct SimDrives::Impl {
       }
       for (const auto& v : servos) s << " " << v.joint() << "=" << v.axis().position;
       if (estop) s << " estop";
+      if (hub)
+        s << " hub_relayed=" << hub->relayed_frames() << " hub_dropped=" << hub->dropped_frames();
       return s.str();
     }
     if (verb == "fault") {
@@ -512,6 +514,7 @@ Status SimDrives::Start(const BusConfig& config, const SimDrivesOptions& options
     for (std::thread* t : {&p->can_thread, &p->modbus_thread}) {
       if (t->joinable()) pthread_setschedparam(t->native_handle(), SCHED_FIFO, &sp);
     }
+    if (p->hub) p->hub->SetRealtimePriority(prio);  // the bus itself: every frame passes it
   }
   p->control_thread = std::thread([p] { p->ControlLoop(); });
   out->reset(new SimDrives(std::move(impl)));

@@ -35,6 +35,9 @@ class VirtualCanHub {
   std::uint64_t relayed_frames() const { return relayed_.load(); }
   std::uint64_t dropped_frames() const { return dropped_.load(); }
   int members() const { return members_.load(); }
+  /// Runs the relay thread SCHED_FIFO at `priority` (1..99). False when the system does not
+  /// allow it (no CAP_SYS_NICE / rtprio limit); the hub keeps relaying either way.
+  bool SetRealtimePriority(int priority);
 
  private:
   VirtualCanHub(std::string path, int listen_fd, int wake_fd);
