@@ -119,11 +119,14 @@ Status ModbusJointBus::Transact(std::size_t j, const char* what, F request) {
     if (request(Ctx(ctx_)) >= 0) return Status::Ok();
     const int err = errno;
     last = modbus_strerror(err);
-    if (err == ECONNRESET || err == EPIPE || err == ENOTCONN || err == EBADF) {
+    if (err == ECONNRESET || err == EPIPE || err == ENOTCONN || err == EBADF || !config_.rtu) {
+      // TCP: a fresh connection for the next try, so that a late answer to this request
+      // cannot be taken for the next one (flushing misses answers still on their way; their
+      // transaction id then fails the next request as "Invalid data").
       modbus_close(Ctx(ctx_));
       connected_ = false;
     } else {
-      modbus_flush(Ctx(ctx_));  // a late answer must not be taken for the next one
+      modbus_flush(Ctx(ctx_));  // RTU: drop what arrived; the bus has no connection to renew
     }
   }
   const std::string failure = std::string(what) + " failed after " +
