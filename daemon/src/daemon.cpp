@@ -1,5 +1,7 @@
 #include "armeye/daemon/daemon.hpp"
 
+#include <malloc.h>
+
 #include <cstdlib>
 #include <stdexcept>
 
@@ -359,6 +361,10 @@ void Daemon::WorkerLoop() {
     }
     job_cancel_ = false;
     RunJob(job);  // counts its outcome before publishing the result (see finish)
+    // A request allocates and frees hundreds of MB (17 images, cost volumes, clouds); give the
+    // freed pages back, so that armeyed's RSS between requests is what it holds, not the
+    // high-water mark of the largest request so far (the soak checks RSS over 200 requests).
+    malloc_trim(0);
   }
   std::lock_guard<std::mutex> lock(mutex_);
   worker_done_ = true;

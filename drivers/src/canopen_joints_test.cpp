@@ -56,6 +56,7 @@ class CanOpenJoints : public ::testing::Test {
   }
 
   BusConfig config_;
+  std::vector<JointState> states_;
   std::unique_ptr<SimDrives> sim_;
   std::unique_ptr<CanOpenJointBus> joints_;
 };
@@ -258,6 +259,19 @@ TEST_F(CanOpenJoints, StuckEncoderIsReportedDuringAScanSizedMoveOfFiveMilliradia
   const Status s = MoveUntilFault(0.0, 0.005, 250);  // 1 s of cycles
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("joint j2 (CAN node 2): encoder stuck"), std::string::npos)
+      << s.message();
+}
+
+TEST_F(CanOpenJoints, ADriveWhoseMasterFallsSilentHoldsAndReportsTheGuardingError) {
+  ASSERT_TRUE(joints_->Enable().ok());
+  ASSERT_TRUE(joints_->Read(&states_).ok());
+  testing::SleepMs(300);  // no SYNC for twice the drives' 150 ms watchdog
+  bool torque = true;
+  for (const SimAxisState& a : sim_->Axes()) torque = torque && a.torque_on;
+  EXPECT_FALSE(torque) << "a drive kept its torque on without a master";
+  const Status s = joints_->Read(&states_);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("EMCY 0x8130 life guard or heartbeat error"), std::string::npos)
       << s.message();
 }
 

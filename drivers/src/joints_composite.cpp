@@ -29,6 +29,7 @@ CompositeJointBus::CompositeJointBus(std::vector<Part> parts) : parts_(std::move
       names_[i] = p.bus->names()[k];
     }
   }
+  faulty_.assign(parts_.size(), false);
 }
 
 CompositeJointBus::~CompositeJointBus() {
@@ -47,16 +48,24 @@ Status CompositeJointBus::Enable() {
     Merge(&r, p.bus->Enable());
     if (!r) break;
   }
-  if (!r)
+  if (!r) {
     Disable();  // never leave part of the arm powered
-  else
+  } else {
     halted_.clear();
+    faulty_.assign(parts_.size(), false);
+  }
   return r;
 }
 
 Status CompositeJointBus::Disable() {
+  // The parts that answer first: a part whose drives are gone can take its whole confirmation
+  // timeout, and the others must not keep moving to their last setpoints meanwhile.
   Status r;
-  for (Part& p : parts_) Merge(&r, p.bus->Disable());
+  for (int pass = 0; pass < 2; ++pass) {
+    for (std::size_t i = 0; i < parts_.size(); ++i) {
+      if (faulty_[i] == (pass == 1)) Merge(&r, parts_[i].bus->Disable());
+    }
+  }
   return r;
 }
 
@@ -80,6 +89,7 @@ Status CompositeJointBus::Read(std::vector<JointState>* states) {
     for (std::size_t k = 0; k < part_states.size() && k < p.joint_index.size(); ++k) {
       (*states)[p.joint_index[k]] = part_states[k];
     }
+    if (!s) faulty_[i] = true;
     Merge(&r, s);
   }
   if (!r) Halt(r);
@@ -101,7 +111,9 @@ Status CompositeJointBus::Write(const std::vector<double>& target) {
     Part& p = parts_[i];
     part_target.clear();
     for (std::size_t k : p.joint_index) part_target.push_back(target[k]);
-    Merge(&r, p.bus->Write(part_target));
+    const Status s = p.bus->Write(part_target);
+    if (!s) faulty_[i] = true;
+    Merge(&r, s);
   }
   if (!r) Halt(r);
   return r;

@@ -179,7 +179,6 @@ void CanopenDrive::RaiseFault(std::uint16_t code, std::vector<can::Frame>* out) 
 
 void CanopenDrive::OnFrame(const can::Frame& f, double now_s, std::mt19937_64& rng,
                            std::vector<can::Frame>* out) {
-  (void)now_s;
   if (f.error || f.extended || f.remote) return;
   std::uint8_t node = 0;
   if (f.id == kCobNmt) {
@@ -204,6 +203,7 @@ void CanopenDrive::OnFrame(const can::Frame& f, double now_s, std::mt19937_64& r
     return;
   }
   if (IsSync(f)) {
+    last_sync_s_ = now_s;
     if (nmt_ == NmtState::kOperational) OnSync(rng, out);
     return;
   }
@@ -316,6 +316,15 @@ void CanopenDrive::Step(double now_s, double dt_s, std::mt19937_64& rng,
     encoder_.stuck_value = static_cast<std::int32_t>(std::llround(axis_.position));
   } else if (!faults.stuck_encoder) {
     encoder_.stuck = false;
+  }
+  // Communication watchdog: enabled and no SYNC for kSyncTimeoutS (the master gone, the bus
+  // off), the drive holds where it is and faults (EMCY 0x8130, lost if the bus is off).
+  const bool enabled = sm_.state() == cia402::State::kOperationEnabled;
+  if (enabled && !was_enabled_) last_sync_s_ = std::max(last_sync_s_, now_s);
+  was_enabled_ = enabled;
+  if (enabled && now_s - last_sync_s_ > kSyncTimeoutS) {
+    axis_.target = axis_.position;
+    RaiseFault(kSyncLossFaultCode, out);
   }
   axis_.Step(dt_s, sm_.TorqueOn());
   sm_.Step(axis_.Stopped());

@@ -67,6 +67,10 @@ class CanopenDrive {
   void Step(double now_s, double dt_s, std::mt19937_64& rng, std::vector<can::Frame>* out);
   /// Boot-up heartbeat (on start).
   void Boot(double now_s, std::vector<can::Frame>* out);
+  /// As CiA 402 drives supervise their master (0x6007 abort connection option): operation
+  /// enabled and no SYNC for this long, the drive holds and raises kSyncLossFaultCode.
+  static constexpr double kSyncTimeoutS = 0.15;
+  static constexpr std::uint16_t kSyncLossFaultCode = 0x8130;  // life guard / heartbeat error
 
   FaultState faults;
   const Axis& axis() const { return axis_; }
@@ -102,6 +106,8 @@ class CanopenDrive {
   std::optional<std::vector<std::uint32_t>> pending_rpdo_;
   double last_heartbeat_s_ = -1e9;
   int sync_count_ = 0;
+  double last_sync_s_ = -1e9;
+  bool was_enabled_ = false;
 };
 
 class ModbusServo {

@@ -5,7 +5,8 @@
 // nothing and says why, so every drive holds its last setpoint), and the returned Status names
 // the joint(s) at fault. The halt does not wait for the other parts to power down: the owner's
 // safe stop (Disable, which the control loop calls in the same cycle) does that, after the fault
-// was reported. ResetFaults + Enable lift the halt. Not thread-safe.
+// was reported; Disable stops the parts that answer first, then the faulty ones. ResetFaults +
+// Enable lift the halt. Not thread-safe.
 #pragma once
 
 #include <memory>
@@ -40,7 +41,8 @@ class CompositeJointBus final : public JointBus {
   void Halt(const Status& why);
   std::vector<Part> parts_;
   std::vector<std::string> names_;
-  std::string halted_;  ///< the fault that halted the arm; empty while running
+  std::string halted_;        ///< the fault that halted the arm; empty while running
+  std::vector<bool> faulty_;  ///< parts that failed a Read or Write since the last Enable
 };
 
 }  // namespace armeye
