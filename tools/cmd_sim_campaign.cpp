@@ -273,6 +273,8 @@ class Campaign {
       RunOne(i, s);
       if (!CheckAlive("run " + std::to_string(i) + " (" + s.name + ")")) break;
       if (i + 1 == kSoakBaselineRuns) baseline_ = Settled();
+      if ((i + 1) % kSoakBaselineRuns == 0)
+        rss_series_mb_.push_back(UsageOf(daemon_->pid()).rss_mb);
     }
     // It still serves.
     if (daemon_alive_) {
@@ -856,7 +858,8 @@ class Campaign {
             {"by_fault", by},
             {"soak", baseline_.valid ? nlohmann::json{{"after_runs", kSoakBaselineRuns},
                                                       {"baseline", ToJson(baseline_)},
-                                                      {"final", ToJson(final_)}}
+                                                      {"final", ToJson(final_)},
+                                                      {"rss_mb_every_10_runs", rss_series_mb_}}
                                      : nlohmann::json(nullptr)},
             {"failures", failures_},
             {"work_dir", work_.string()}};
@@ -881,6 +884,7 @@ class Campaign {
   int late_tolerated_ = 0;
   int unexpected_faults_ = 0;  ///< runs that left armeyed in error without an injected fault
   ProcessUsage baseline_, final_;
+  std::vector<double> rss_series_mb_;
   std::map<std::string, std::vector<daemon::ScanResult>> results_;
   bool watching_fault_ = false;
   std::optional<Clock::time_point> fault_seen_;
