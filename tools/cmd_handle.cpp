@@ -125,7 +125,8 @@ nlohmann::json HandleResultToJson(const HandleResult& r) {
                      {"door_noise_m", c.door_noise_m},
                      {"n_speck_points", c.n_speck_points},
                      {"n_merged_components", c.n_merged_components},
-                     {"n_grown_points", c.n_grown_points}};
+                     {"n_grown_points", c.n_grown_points},
+                     {"door_behind_steps", c.door_behind_steps}};
   j["clusters"] = {{"offsets_m", r.cluster_offsets_m},
                    {"counts", r.cluster_counts},
                    {"door", r.door_cluster},

@@ -40,6 +40,27 @@ double FillFraction(const OrientedBox& box, const std::vector<Eigen::Vector3f>& 
   return static_cast<double>(std::count(hit.begin(), hit.end(), 1)) / hit.size();
 }
 
+// The horizontal direction from the camera to the median of the points (per coordinate, over
+// at most ~4000 of them): where the camera looks.
+Eigen::Vector2d ViewDirection(const std::vector<Eigen::Vector2f>& xy,
+                              const Eigen::Vector3d& camera) {
+  if (xy.empty()) return Eigen::Vector2d::Zero();
+  const std::size_t stride = std::max<std::size_t>(1, xy.size() / 4000);
+  std::vector<float> xs, ys;
+  xs.reserve(xy.size() / stride + 1);
+  ys.reserve(xy.size() / stride + 1);
+  for (std::size_t i = 0; i < xy.size(); i += stride) {
+    xs.push_back(xy[i].x());
+    ys.push_back(xy[i].y());
+  }
+  auto median = [](std::vector<float>& v) {
+    auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+    std::nth_element(v.begin(), mid, v.end());
+    return static_cast<double>(*mid);
+  };
+  return Eigen::Vector2d(median(xs) - camera.x(), median(ys) - camera.y());
+}
+
 }  // namespace
 
 bool HandleOptions::IsValid(std::string* error) const {
@@ -57,6 +78,11 @@ bool HandleOptions::IsValid(std::string* error) const {
     return Fail(error, "grow_sigmas must not be negative");
   if (!(grow_max_distance_m >= 0.0) || !std::isfinite(grow_max_distance_m))
     return Fail(error, "grow_max_distance_m must not be negative");
+  if (!(door_behind_min_fraction >= 0.0 && door_behind_min_fraction <= 1.0))
+    return Fail(error, "door_behind_min_fraction must be in [0, 1]");
+  if (door_behind_max_steps < 0) return Fail(error, "door_behind_max_steps must not be negative");
+  if (!(box_front_trim_fraction >= 0.0 && box_front_trim_fraction < 0.5))
+    return Fail(error, "box_front_trim_fraction must be in [0, 0.5)");
   if (!(box_round_ratio > 0.0) || !std::isfinite(box_round_ratio))
     return Fail(error, "box_round_ratio must be positive");
   if (!(fill_cell_m > 0.0) || !std::isfinite(fill_cell_m))
@@ -77,6 +103,9 @@ HandleOptions HandleOptions::Thesis() {
   o.door.min_iterations = 0;
   o.door.score_points = 0;
   o.box_round_ratio = 1.0;
+  o.door.max_view_angle_deg = 90.0;
+  o.door_behind_min_fraction = 0.0;
+  o.box_front_trim_fraction = 0.0;
   return o;
 }
 
@@ -160,7 +189,32 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     return;
   }
   DoorLine line;
-  const bool have_line = FitDoorLine(xy, options.door, &line);
+  const Eigen::Vector2d view = ViewDirection(xy, camera_position_base_m);
+  bool have_line = FitDoorLine(xy, options.door, &line, view);
+  // The door is the farthest structure facing the camera: refit behind the line while enough
+  // points lie there.
+  for (int step = 0;
+       have_line && options.door_behind_min_fraction > 0 && step < options.door_behind_max_steps;
+       ++step) {
+    Eigen::Vector2d nrm = line.normal;
+    if (nrm.dot(camera_position_base_m.head<2>() - line.point_m) < 0) nrm = -nrm;
+    const float bx = static_cast<float>(nrm.x()), by = static_cast<float>(nrm.y());
+    const float limit =
+        static_cast<float>(nrm.dot(line.point_m) - 2.0 * options.door.inlier_threshold_m);
+    const std::size_t need =
+        static_cast<std::size_t>(std::ceil(options.door_behind_min_fraction * n));
+    std::vector<Eigen::Vector2f>& behind = behind_;
+    behind.clear();
+    for (const Eigen::Vector2f& q : xy)
+      if (bx * q.x() + by * q.y() < limit) behind.push_back(q);
+    if (behind.size() < need) break;
+    DoorLine far;
+    if (!FitDoorLine(behind, options.door, &far, view) ||
+        static_cast<std::size_t>(far.n_inliers) < need)
+      break;
+    line = far;
+    ++result.confidence.door_behind_steps;
+  }
   const double inlier_fraction = have_line ? static_cast<double>(line.n_inliers) / n : 0.0;
   result.confidence.door_inlier_fraction = inlier_fraction;
   if (!have_line || inlier_fraction < options.min_door_inlier_fraction) {
@@ -338,7 +392,7 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     return;
   }
   result.box = FitHandleBox(handle_points, result.door_normal_base, result.door_offset_m,
-                            options.box_round_ratio);
+                            options.box_round_ratio, options.box_front_trim_fraction);
   result.n_points = static_cast<int>(handle_points.size());
   HandleConfidence& conf = result.confidence;
   conf.n_points = result.n_points;

@@ -81,6 +81,34 @@ TEST(FindHandle, ThesisSettingsStillFindTheLeverBar) {
   EXPECT_NEAR(run.result.box.size_m.z(), 0.068, 0.002);
 }
 
+TEST(FindHandle, TakesTheDoorBehindAProtrudingWallThatFillsMostOfTheView) {
+  DoorSceneParams p;
+  p.wall_edge = false;
+  p.lever = false;
+  DoorScene scene = MakeDoorScene(p);
+  // The knob 5 cm left of the view centre; a wall 8 cm in front of the door from 1 cm left of
+  // the centre across the rest of the view (more points than the door).
+  scene.boxes.clear();
+  scene.spheres.clear();
+  scene.boxes.push_back(
+      {scene.OnDoor(-0.05, 0, 0.005), scene.DoorAxes(), {0.02, 0.02, 0.005}, true});
+  scene.spheres.push_back({scene.OnDoor(-0.05, 0, 0.035), 0.02, true});
+  scene.boxes.push_back({scene.OnDoor(0.14, 0, 0.04), scene.DoorAxes(), {0.15, 2.0, 0.04}, false});
+  const cv::Mat points = DepthToPointsBase(scene.RenderDepth(), scene.camera, scene.T_base_camera);
+  const HandleResult r = FindHandle(points, scene.T_base_camera.translation());
+  ASSERT_TRUE(r.found()) << r.detail;
+  EXPECT_EQ(r.confidence.door_behind_steps, 1);
+  EXPECT_NEAR(r.door_normal_base.dot(scene.door_normal), 1.0, 1e-4);
+  EXPECT_NEAR(r.door_offset_m, scene.door_normal.dot(scene.door_point), 0.001);
+  EXPECT_GT(OrientedBoxIoU(scene.HandleTruth(), r.box), 0.7);
+  // The thesis takes the wall for the door: the knob lies behind it.
+  HandleOptions first_line;
+  first_line.door_behind_min_fraction = 0.0;
+  const HandleResult t = FindHandle(points, scene.T_base_camera.translation(), first_line);
+  EXPECT_NEAR(t.door_offset_m, scene.door_normal.dot(scene.door_point) + 0.08, 0.001);
+  EXPECT_FALSE(t.found());
+}
+
 TEST(FindHandle, ReportsSingleClusterWhenHandleIsFlush) {
   DoorSceneParams p;
   p.wall_edge = false;

@@ -75,6 +75,8 @@ bool DoorLineOptions::IsValid(std::string* error) const {
   if (refine_iterations < 0) return Fail(error, "door.refine_iterations must not be negative");
   if (!(refine_sigmas >= 0.0) || !Finite(refine_sigmas))
     return Fail(error, "door.refine_sigmas must not be negative");
+  if (!(max_view_angle_deg > 0.0) || !Finite(max_view_angle_deg))
+    return Fail(error, "door.max_view_angle_deg must be positive");
   return true;
 }
 
@@ -89,7 +91,7 @@ int RansacIterations(double success_probability, double inlier_ratio, int sample
 }
 
 bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptions& options,
-                 DoorLine* line) {
+                 DoorLine* line, const Eigen::Vector2d& view_direction_xy) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("FitDoorLine: " + why);
   const std::size_t n = points.size();
@@ -120,6 +122,11 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
         options.max_iterations,
         std::max(options.min_iterations, RansacIterations(options.success_probability, w, 2)));
   };
+  // The view prior: |n . v| >= cos(max angle) for the unit viewing direction v.
+  const bool use_prior = options.max_view_angle_deg < 90.0 && view_direction_xy.allFinite() &&
+                         view_direction_xy.norm() > 1e-12;
+  const Eigen::Vector2d view = use_prior ? view_direction_xy.normalized() : Eigen::Vector2d::Zero();
+  const double min_facing = std::cos(options.max_view_angle_deg * M_PI / 180.0);
   int needed = iterations_for(options.assumed_inlier_ratio);
   int iterations = 0;
   while (iterations < needed) {
@@ -132,6 +139,7 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     // Eq. 2.8 rotates p_b - p_a by 90 degrees (the printed matrix [0 -1; -1 0] is a reflection,
     // which is not perpendicular; the rotation [0 -1; 1 0] is what the text describes).
     const float nx = static_cast<float>(-dy / len), ny = static_cast<float>(dx / len);
+    if (use_prior && std::fabs(nx * view.x() + ny * view.y()) < min_facing) continue;
     const float d = nx * x(a) + ny * y(a);
     int count = 0;
     double cost = 0.0;
@@ -151,6 +159,7 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
       needed = iterations_for(w);
     }
   }
+  if (!std::isfinite(best_cost)) return false;  // no sample gave a line (or faced the camera)
   if (best < 2 && score_n == n) return false;
   if (CountInliers(xy, n, best_nx, best_ny, best_d, t) < 2) return false;
 
@@ -510,7 +519,9 @@ int LabelClusterComponents(const cv::Mat& cluster_ids, cv::Mat* component_ids,
 
 OrientedBox FitHandleBox(const std::vector<Eigen::Vector3f>& points,
                          const Eigen::Vector3d& door_normal_base, double door_offset_m,
-                         double round_ratio) {
+                         double round_ratio, double front_trim_fraction) {
+  if (!(front_trim_fraction >= 0.0 && front_trim_fraction < 0.5))
+    throw std::invalid_argument("FitHandleBox: front_trim_fraction must be in [0, 0.5)");
   const Eigen::Vector3d& n = door_normal_base;
   if (!n.allFinite() || std::fabs(n.z()) > 1e-9 || std::fabs(n.norm() - 1.0) > 1e-6) {
     std::ostringstream why;
@@ -554,6 +565,16 @@ OrientedBox FitHandleBox(const std::vector<Eigen::Vector3f>& points,
     const Eigen::Vector3d local = box.axes * pf.cast<double>();
     lo = lo.cwiseMin(local);
     hi = hi.cwiseMax(local);
+  }
+  const std::size_t trim = static_cast<std::size_t>(
+      std::floor(front_trim_fraction * static_cast<double>(points.size())));
+  if (trim > 0) {
+    // The front face at the (1 - front_trim_fraction) quantile of the offsets along the normal.
+    std::vector<double> out(points.size());
+    for (std::size_t i = 0; i < points.size(); ++i) out[i] = n.dot(points[i].cast<double>());
+    auto high = out.end() - 1 - static_cast<std::ptrdiff_t>(trim);
+    std::nth_element(out.begin(), high, out.end());
+    hi.z() = *high;
   }
   // From the door plane out to the farthest point (and behind it as far as any point is).
   lo.z() = std::min(lo.z(), door_offset_m);

@@ -53,6 +53,36 @@ TEST(FitDoorLine, FindsTheDoorAmongSixtyPercentOutliers) {
   EXPECT_LE(line.iterations, RansacIterations(0.99, 0.2, 2));
 }
 
+TEST(FitDoorLine, SkipsLinesThatDoNotFaceTheCamera) {
+  // A door x = 0.5 (normal along x) holding 30 % of the points and the side face of a protruding
+  // wall y = -0.1 for x in [0.3, 0.5] (normal along y) holding 70 %: the camera at the origin
+  // looks along +x.
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.001);
+  std::uniform_real_distribution<double> door_y(-0.1, 0.3), side_x(0.3, 0.5);
+  std::vector<Eigen::Vector2f> pts;
+  for (int i = 0; i < 3000; ++i)
+    pts.emplace_back(static_cast<float>(0.5 + noise(rng)), static_cast<float>(door_y(rng)));
+  for (int i = 0; i < 7000; ++i)
+    pts.emplace_back(static_cast<float>(side_x(rng)), static_cast<float>(-0.1 + noise(rng)));
+  std::shuffle(pts.begin(), pts.end(), rng);
+  DoorLine unprimed, primed;
+  ASSERT_TRUE(FitDoorLine(pts, DoorLineOptions{}, &unprimed));
+  EXPECT_GT(std::fabs(unprimed.normal.y()), 0.99);  // the side face wins on points alone
+  ASSERT_TRUE(FitDoorLine(pts, DoorLineOptions{}, &primed, Eigen::Vector2d(1.0, 0.05)));
+  EXPECT_GT(std::fabs(primed.normal.x()), 0.9999);
+  EXPECT_NEAR(primed.point_m.x(), 0.5, 0.001);
+  // Nothing faces the camera: no line.
+  std::vector<Eigen::Vector2f> side(pts.size());
+  std::transform(pts.begin(), pts.end(), side.begin(),
+                 [](const Eigen::Vector2f& p) { return Eigen::Vector2f(p.x(), -0.1f); });
+  DoorLine none;
+  EXPECT_FALSE(FitDoorLine(side, DoorLineOptions{}, &none, Eigen::Vector2d(1.0, 0.0)));
+  DoorLineOptions bad;
+  bad.max_view_angle_deg = 0.0;
+  EXPECT_THROW(FitDoorLine(pts, bad, &none), std::invalid_argument);
+}
+
 TEST(FitDoorLine, IsDeterministicForAGivenSeed) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> u(-1, 1);
@@ -238,6 +268,23 @@ TEST(FitHandleBox, ReachesFromTheDoorPlaneToTheFarthestPoint) {
   EXPECT_NEAR(box.size_m.z(), 0.05, 1e-6);
   EXPECT_NEAR(box.center_m.x(), 0.025, 1e-6);
   EXPECT_THROW(FitHandleBox(pts, Eigen::Vector3d(0.6, 0, 0.8), 0.0), std::invalid_argument);
+}
+
+TEST(FitHandleBox, PutsTheFrontFaceAtTheTrimmedQuantileNotAtAFewOutliers) {
+  const Eigen::Vector3d n = Eigen::Vector3d::UnitX();
+  // A front face 5 cm in front of the door at x = 0 (2000 points) and 4 depth outliers 2 cm
+  // further out.
+  std::vector<Eigen::Vector3f> pts;
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < 20; ++j) pts.emplace_back(0.05f, 0.001f * i, 1.0f + 0.001f * j);
+  for (int k = 0; k < 4; ++k) pts.emplace_back(0.07f, 0.01f * k, 1.01f);
+  EXPECT_NEAR(FitHandleBox(pts, n, 0.0).size_m.z(), 0.07, 1e-6);  // the thesis: every point
+  const OrientedBox trimmed = FitHandleBox(pts, n, 0.0, 0.9, 0.005);
+  EXPECT_NEAR(trimmed.size_m.z(), 0.05, 1e-6);
+  // The in-plane extents still enclose every point.
+  EXPECT_NEAR(trimmed.size_m.x(), 0.099, 2e-5);
+  EXPECT_NEAR(trimmed.size_m.y(), 0.019, 2e-5);
+  EXPECT_THROW(FitHandleBox(pts, n, 0.0, 0.9, 0.5), std::invalid_argument);
 }
 
 TEST(RejectSpecks, CutsOffOutliersButKeepsAThinLever) {

@@ -64,6 +64,17 @@ struct HandleOptions {
   double grow_min_offset_m = 0.003;
   double grow_sigmas = 4.0;
   double grow_max_distance_m = 0.03;
+  /// Beyond the thesis: the door is the farthest structure facing the camera (the handle, a
+  /// frame or a protruding wall stand in front of it). When at least this fraction of the finite
+  /// points lies more than 2 t behind the fitted door line, the line is fitted again to those
+  /// points, up to door_behind_max_steps times; the farther line is kept when it holds at least
+  /// this fraction of the points. 0 = the first line (the thesis). The door line is also given
+  /// the viewing direction (camera to the median point), see DoorLineOptions::max_view_angle_deg.
+  double door_behind_min_fraction = 0.2;
+  int door_behind_max_steps = 3;
+  /// FitHandleBox's front_trim_fraction: the front face at the 99.5 % quantile of the handle
+  /// points' offsets from the door (depth outliers in front do not push it out).
+  double box_front_trim_fraction = 0.005;
   /// FitHandleBox's round_ratio: a near-round handle takes the horizontal door direction as its
   /// long axis (the ground truth's convention); 1 = always the principal direction (the thesis).
   double box_round_ratio = 0.9;
@@ -104,6 +115,7 @@ struct HandleConfidence {
   int n_speck_points = 0;             ///< points cut off as specks
   int n_merged_components = 0;        ///< components merged into the largest one
   int n_grown_points = 0;             ///< door-cluster points taken as the handle's base
+  int door_behind_steps = 0;          ///< times the door line moved to a farther structure
   double door_noise_m = 0.0;          ///< robust std of the door's residuals (DoorLine)
 };
 
@@ -152,7 +164,7 @@ class HandleFinder {
  private:
   HandleOptions options_;
   std::vector<int> pixel_;  // finite point k sits at pixel index pixel_[k]
-  std::vector<Eigen::Vector2f> xy_;
+  std::vector<Eigen::Vector2f> xy_, behind_;
   std::vector<float> offset_;
   std::vector<int> queue_;
   std::vector<char> flags_;

@@ -52,6 +52,11 @@ struct DoorLineOptions {
   /// refine_sigmas robust standard deviations (1.4826 MAD) of the previous fit's residuals,
   /// clamped to [t / 10, t], so that a handle rose 1 cm out does not tilt the door. 0 keeps t.
   double refine_sigmas = 3.0;
+  /// Beyond the thesis: the camera faces the door, so when FitDoorLine is given a viewing
+  /// direction, samples whose normal is more than this far from it (degrees, either sign) are
+  /// not scored: the side face of a protruding wall or frame, seen obliquely, cannot be the door.
+  /// >= 90 disables the prior.
+  double max_view_angle_deg = 45.0;
   std::uint64_t seed = 0x5eed;  ///< random sampling is deterministic for a given seed
 
   bool IsValid(std::string* error) const;
@@ -75,9 +80,12 @@ int RansacIterations(double success_probability, double inlier_ratio, int sample
 
 /// Fits the door line to points in the x-y plane (metres). Returns false (line untouched) when
 /// there are fewer than 2 distinct points or no sample gives a line with 2 inliers.
-/// Throws std::invalid_argument when options are invalid.
+/// `view_direction_xy`: the horizontal direction the camera looks in (any length; zero = unknown,
+/// no prior); with it, lines more than options.max_view_angle_deg from facing the camera are
+/// not considered. Throws std::invalid_argument when options are invalid.
 bool FitDoorLine(const std::vector<Eigen::Vector2f>& points_xy_m, const DoorLineOptions& options,
-                 DoorLine* line);
+                 DoorLine* line,
+                 const Eigen::Vector2d& view_direction_xy = Eigen::Vector2d::Zero());
 
 // ---------------------------------------------------------------------------------------------
 // Step 2: 1-D mean shift.
@@ -158,9 +166,15 @@ int LabelClusterComponents(const cv::Mat& cluster_ids, cv::Mat* component_ids,
 /// `round_ratio` (beyond the thesis, the ground truth's convention): when the smaller principal
 /// value is at least round_ratio times the larger (a round knob), the long axis is the horizontal
 /// door direction up x n instead of an arbitrary principal direction; >= 1 never.
+/// `front_trim_fraction` (beyond the thesis): the front face (the extent along the door normal,
+/// away from the door) sits at the (1 - front_trim_fraction) quantile of the points' offsets
+/// instead of their maximum, so a few depth outliers in front of the handle do not push it out;
+/// the handle's front is a surface, so its points crowd there and a small trim moves it by a
+/// fraction of a millimetre. The in-plane extents still enclose every point (a thin lever keeps
+/// its tip; specks are RejectSpecks' job). 0 = the thesis; must be in [0, 0.5).
 OrientedBox FitHandleBox(const std::vector<Eigen::Vector3f>& handle_points_base_m,
                          const Eigen::Vector3d& door_normal_base, double door_offset_m,
-                         double round_ratio = 0.9);
+                         double round_ratio = 0.9, double front_trim_fraction = 0.0);
 
 // ---------------------------------------------------------------------------------------------
 // Beyond the thesis: specks.
