@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
@@ -45,6 +46,9 @@ void AddHandleJobOptions(CLI::App& app, HandleJob* job, bool with_depth_file) {
   app.add_option("--seeds", job->seeds, "Mean shift seeds (default 1000)");
   app.add_option("--ransac-threshold-m", job->ransac_threshold_m,
                  "RANSAC inlier threshold t (default 0.01)");
+  app.add_option("--min-confidence", job->min_confidence,
+                 "Reconstructed depth: drop points whose confidence is below this")
+      ->check(CLI::Range(0.0, 1.0));
 }
 
 HandleRun RunHandle(const Scan& scan, const std::string& scan_path, const HandleJob& job) {
@@ -90,13 +94,18 @@ HandleRun RunHandle(const Scan& scan, const std::string& scan_path, const Handle
       run.depth_source = "reconstructed (" + ToString(o.method) + ")";
       run.camera = r.camera;
       run.points_base_m = r.points_base;
+      run.confidence = r.confidence;
+      if (job.min_confidence > 0.0)
+        run.points_base_m.setTo(cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()),
+                                r.confidence < job.min_confidence);
     }
   }
   if (run.points_base_m.empty())
     run.points_base_m = DepthToPointsBase(depth_m, run.camera, scan.ref().T_base_camera);
   run.depth_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  run.result = FindHandle(run.points_base_m, scan.ref().T_base_camera.translation(), job.Options());
+  run.result = FindHandle(run.points_base_m, scan.ref().T_base_camera.translation(), job.Options(),
+                          run.confidence);
   return run;
 }
 
@@ -126,7 +135,8 @@ nlohmann::json HandleResultToJson(const HandleResult& r) {
                      {"n_speck_points", c.n_speck_points},
                      {"n_merged_components", c.n_merged_components},
                      {"n_grown_points", c.n_grown_points},
-                     {"door_behind_steps", c.door_behind_steps}};
+                     {"door_behind_steps", c.door_behind_steps},
+                     {"n_door_fit_points", c.n_door_fit_points}};
   j["clusters"] = {{"offsets_m", r.cluster_offsets_m},
                    {"counts", r.cluster_counts},
                    {"door", r.door_cluster},

@@ -26,6 +26,9 @@ struct HandleJob {
   double bandwidth_m = 0.0;           ///< > 0 overrides h
   int seeds = 0;                      ///< > 0 overrides the number of mean shift seeds
   double ransac_threshold_m = 0.0;    ///< > 0 overrides t
+  /// Reconstructed depth only: points whose depth confidence is below this are not given to the
+  /// finder (0 = every estimate).
+  double min_confidence = 0.0;
 
   HandleOptions Options() const;
 };
@@ -40,6 +43,7 @@ struct HandleRun {
   cv::Mat points_base_m;     ///< what the finder saw
   PinholeCamera camera;      ///< the pixel grid of points_base_m (undistorted when reconstructed)
   cv::Mat image;             ///< the reference appearance on that grid
+  cv::Mat confidence;        ///< reconstructed depth's confidence (CV_32F); empty otherwise
   HandleResult result;
 };
 

@@ -81,6 +81,8 @@ bool HandleOptions::IsValid(std::string* error) const {
   if (!(door_behind_min_fraction >= 0.0 && door_behind_min_fraction <= 1.0))
     return Fail(error, "door_behind_min_fraction must be in [0, 1]");
   if (door_behind_max_steps < 0) return Fail(error, "door_behind_max_steps must not be negative");
+  if (!(min_door_fit_confidence >= 0.0 && min_door_fit_confidence <= 1.0))
+    return Fail(error, "min_door_fit_confidence must be in [0, 1]");
   if (!(box_front_trim_fraction >= 0.0 && box_front_trim_fraction < 0.5))
     return Fail(error, "box_front_trim_fraction must be in [0, 0.5)");
   if (!(box_round_ratio > 0.0) || !std::isfinite(box_round_ratio))
@@ -106,6 +108,7 @@ HandleOptions HandleOptions::Thesis() {
   o.door.max_view_angle_deg = 90.0;
   o.door_behind_min_fraction = 0.0;
   o.box_front_trim_fraction = 0.0;
+  o.min_door_fit_confidence = 0.0;
   return o;
 }
 
@@ -126,10 +129,10 @@ const char* ToString(HandleStatus status) {
 }
 
 HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
-                        const HandleOptions& options) {
+                        const HandleOptions& options, const cv::Mat& confidence) {
   HandleFinder finder(options);
   HandleResult result;
-  finder.Find(points_base_m, camera_position_base_m, &result);
+  finder.Find(points_base_m, camera_position_base_m, &result, confidence);
   return result;
 }
 
@@ -139,9 +142,12 @@ HandleFinder::HandleFinder(const HandleOptions& options) : options_(options) {
 }
 
 void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
-                        HandleResult* out) {
+                        HandleResult* out, const cv::Mat& confidence) {
   if (!points_base_m.empty() && points_base_m.type() != CV_32FC3)
     throw std::invalid_argument("FindHandle: the cloud must be CV_32FC3 (organized, base frame)");
+  if (!confidence.empty() &&
+      (confidence.type() != CV_32F || confidence.size() != points_base_m.size()))
+    throw std::invalid_argument("FindHandle: the confidence must be CV_32F of the cloud's size");
   if (!camera_position_base_m.allFinite())
     throw std::invalid_argument("FindHandle: the camera position is not finite");
   const HandleOptions& options = options_;
@@ -188,9 +194,23 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     result.timings.door_ms = MsSince(t0);
     return;
   }
+  // The points the door line is fitted to: the confident ones when a confidence is given.
+  const std::vector<Eigen::Vector2f>* fit = &xy;
+  if (!confidence.empty()) {
+    const cv::Mat conf = confidence.isContinuous() ? confidence : confidence.clone();
+    const float* cf = conf.ptr<float>();
+    const float min_conf = static_cast<float>(options.min_door_fit_confidence);
+    door_xy_.clear();
+    for (int k = 0; k < n; ++k)
+      if (cf[pixel[static_cast<std::size_t>(k)]] >= min_conf)
+        door_xy_.push_back(xy[static_cast<std::size_t>(k)]);
+    if (static_cast<int>(door_xy_.size()) >= options.min_points) fit = &door_xy_;
+  }
+  const int n_fit = static_cast<int>(fit->size());
+  result.confidence.n_door_fit_points = n_fit;
   DoorLine line;
-  const Eigen::Vector2d view = ViewDirection(xy, camera_position_base_m);
-  bool have_line = FitDoorLine(xy, options.door, &line, view);
+  const Eigen::Vector2d view = ViewDirection(*fit, camera_position_base_m);
+  bool have_line = FitDoorLine(*fit, options.door, &line, view);
   // The door is the farthest structure facing the camera: refit behind the line while enough
   // points lie there.
   for (int step = 0;
@@ -202,10 +222,10 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     const float limit =
         static_cast<float>(nrm.dot(line.point_m) - 2.0 * options.door.inlier_threshold_m);
     const std::size_t need =
-        static_cast<std::size_t>(std::ceil(options.door_behind_min_fraction * n));
+        static_cast<std::size_t>(std::ceil(options.door_behind_min_fraction * n_fit));
     std::vector<Eigen::Vector2f>& behind = behind_;
     behind.clear();
-    for (const Eigen::Vector2f& q : xy)
+    for (const Eigen::Vector2f& q : *fit)
       if (bx * q.x() + by * q.y() < limit) behind.push_back(q);
     if (behind.size() < need) break;
     DoorLine far;
@@ -215,7 +235,7 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     line = far;
     ++result.confidence.door_behind_steps;
   }
-  const double inlier_fraction = have_line ? static_cast<double>(line.n_inliers) / n : 0.0;
+  const double inlier_fraction = have_line ? static_cast<double>(line.n_inliers) / n_fit : 0.0;
   result.confidence.door_inlier_fraction = inlier_fraction;
   if (!have_line || inlier_fraction < options.min_door_inlier_fraction) {
     result.status = HandleStatus::kNoDoor;

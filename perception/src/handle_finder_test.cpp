@@ -109,6 +109,32 @@ TEST(FindHandle, TakesTheDoorBehindAProtrudingWallThatFillsMostOfTheView) {
   EXPECT_FALSE(t.found());
 }
 
+TEST(FindHandle, FitsTheDoorToTheConfidentPointsWhenGivenAConfidence) {
+  const DoorScene scene = MakeDoorScene(DoorSceneParams{});
+  cv::Mat depth = scene.RenderDepth();
+  // Four of five columns are a slanted guess (+-2 cm across the view, as on untextured paint)
+  // with a low confidence; every fifth column is exact and confident.
+  cv::Mat confidence(depth.size(), CV_32F, cv::Scalar(0.9f));
+  for (int v = 0; v < depth.rows; ++v)
+    for (int u = 0; u < depth.cols; ++u) {
+      if (u % 5 == 0) continue;
+      depth.at<float>(v, u) += static_cast<float>(0.04 * (u / (depth.cols - 1.0) - 0.5));
+      confidence.at<float>(v, u) = 0.1f;
+    }
+  const cv::Mat points = DepthToPointsBase(depth, scene.camera, scene.T_base_camera);
+  const Eigen::Vector3d cam = scene.T_base_camera.translation();
+  auto normal_error_deg = [&](const HandleResult& r) {
+    return std::acos(std::min(1.0, r.door_normal_base.dot(scene.door_normal))) * 180.0 / M_PI;
+  };
+  const HandleResult all = FindHandle(points, cam);
+  EXPECT_GT(normal_error_deg(all), 3.0);
+  const HandleResult confident = FindHandle(points, cam, HandleOptions{}, confidence);
+  EXPECT_LT(normal_error_deg(confident), 0.2);
+  EXPECT_LT(confident.confidence.n_door_fit_points, all.n_finite_points / 4);
+  EXPECT_THROW(FindHandle(points, cam, HandleOptions{}, cv::Mat(3, 3, CV_32F)),
+               std::invalid_argument);
+}
+
 TEST(FindHandle, ReportsSingleClusterWhenHandleIsFlush) {
   DoorSceneParams p;
   p.wall_edge = false;

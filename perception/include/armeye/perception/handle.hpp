@@ -72,6 +72,11 @@ struct HandleOptions {
   /// the viewing direction (camera to the median point), see DoorLineOptions::max_view_angle_deg.
   double door_behind_min_fraction = 0.2;
   int door_behind_max_steps = 3;
+  /// When Find is given a per-pixel depth confidence: only points at least this confident fit the
+  /// door line (step 1; every point is still clustered). Reconstructed depth of untextured paint
+  /// is a noisy, slanted guess while its confident points (edges, shadows, texture) are right,
+  /// and the door normal is read from the line. Ignored when fewer than min_points pass.
+  double min_door_fit_confidence = 0.3;
   /// FitHandleBox's front_trim_fraction: the front face at the 99.5 % quantile of the handle
   /// points' offsets from the door (depth outliers in front do not push it out).
   double box_front_trim_fraction = 0.005;
@@ -117,6 +122,7 @@ struct HandleConfidence {
   int n_grown_points = 0;             ///< door-cluster points taken as the handle's base
   int door_behind_steps = 0;          ///< times the door line moved to a farther structure
   double door_noise_m = 0.0;          ///< robust std of the door's residuals (DoorLine)
+  int n_door_fit_points = 0;          ///< points the door line was fitted to
 };
 
 struct HandleTimings {
@@ -156,15 +162,18 @@ class HandleFinder {
   explicit HandleFinder(const HandleOptions& options = {});
 
   /// FindHandle into *result (the previous call's result, images included, is overwritten).
+  /// `confidence`: empty, or the depth's confidence per pixel (CV_32F, cloud size, 0..1, as
+  /// DepthResult::confidence); see HandleOptions::min_door_fit_confidence. Throws
+  /// std::invalid_argument for a confidence of another type or size.
   void Find(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
-            HandleResult* result);
+            HandleResult* result, const cv::Mat& confidence = cv::Mat());
 
   const HandleOptions& options() const { return options_; }
 
  private:
   HandleOptions options_;
   std::vector<int> pixel_;  // finite point k sits at pixel index pixel_[k]
-  std::vector<Eigen::Vector2f> xy_, behind_;
+  std::vector<Eigen::Vector2f> xy_, behind_, door_xy_;
   std::vector<float> offset_;
   std::vector<int> queue_;
   std::vector<char> flags_;
@@ -175,11 +184,12 @@ class HandleFinder {
 };
 
 /// Localizes the door handle in an organized base-frame cloud (thesis 2.3, steps 1-4).
-/// `camera_position_base_m` orients the door normal toward the camera.
+/// `camera_position_base_m` orients the door normal toward the camera; `confidence` as in
+/// HandleFinder::Find.
 /// Throws std::invalid_argument when points_base_m is neither empty nor CV_32FC3 or the options
 /// are invalid;
 /// every data-dependent failure (empty, all-NaN, no door, ...) is a status, never an exception.
 HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
-                        const HandleOptions& options = {});
+                        const HandleOptions& options = {}, const cv::Mat& confidence = cv::Mat());
 
 }  // namespace armeye

@@ -56,7 +56,7 @@ struct DoorLineOptions {
   /// direction, samples whose normal is more than this far from it (degrees, either sign) are
   /// not scored: the side face of a protruding wall or frame, seen obliquely, cannot be the door.
   /// >= 90 disables the prior.
-  double max_view_angle_deg = 45.0;
+  double max_view_angle_deg = 30.0;
   std::uint64_t seed = 0x5eed;  ///< random sampling is deterministic for a given seed
 
   bool IsValid(std::string* error) const;
