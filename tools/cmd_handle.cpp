@@ -26,6 +26,7 @@ HandleOptions HandleJob::Options() const {
   if (bandwidth_m > 0) o.mean_shift.bandwidth_m = bandwidth_m;
   if (seeds > 0) o.mean_shift.n_seeds = seeds;
   if (ransac_threshold_m > 0) o.door.inlier_threshold_m = ransac_threshold_m;
+  if (door_fit_confidence >= 0) o.min_door_fit_confidence = door_fit_confidence;
   std::string why;
   if (!o.IsValid(&why)) throw std::runtime_error("handle options: " + why);
   return o;
@@ -48,6 +49,9 @@ void AddHandleJobOptions(CLI::App& app, HandleJob* job, bool with_depth_file) {
                  "RANSAC inlier threshold t (default 0.01)");
   app.add_option("--min-confidence", job->min_confidence,
                  "Reconstructed depth: drop points whose confidence is below this")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--door-fit-confidence", job->door_fit_confidence,
+                 "Reconstructed depth: only points this confident fit the door line (default 0.3)")
       ->check(CLI::Range(0.0, 1.0));
 }
 

@@ -29,6 +29,8 @@ struct HandleJob {
   /// Reconstructed depth only: points whose depth confidence is below this are not given to the
   /// finder (0 = every estimate).
   double min_confidence = 0.0;
+  /// >= 0 overrides HandleOptions::min_door_fit_confidence.
+  double door_fit_confidence = -1.0;
 
   HandleOptions Options() const;
 };
