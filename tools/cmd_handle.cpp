@@ -140,7 +140,8 @@ nlohmann::json HandleResultToJson(const HandleResult& r) {
                      {"n_merged_components", c.n_merged_components},
                      {"n_grown_points", c.n_grown_points},
                      {"door_behind_steps", c.door_behind_steps},
-                     {"n_door_fit_points", c.n_door_fit_points}};
+                     {"n_door_fit_points", c.n_door_fit_points},
+                     {"grow_band_m", {c.grow_band_m[0], c.grow_band_m[1]}}};
   j["clusters"] = {{"offsets_m", r.cluster_offsets_m},
                    {"counts", r.cluster_counts},
                    {"door", r.door_cluster},

@@ -383,10 +383,61 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
       u_hi = std::max(u_hi, static_cast<double>(p[i][2]));
     }
     const double g = options.grow_max_distance_m;
+    auto in_window = [&](int i) {
+      const double a = across.x() * p[i][0] + across.y() * p[i][1];
+      return a >= a_lo - g && a <= a_hi + g && p[i][2] >= u_lo - g && p[i][2] <= u_hi + g;
+    };
+    // Below tau: an offset band that the door's (symmetric) noise cannot explain. Histogram of
+    // the door-cluster offsets near the handle at 1 mm; at +o a base (rose) adds points that -o
+    // lacks. The band is the run of bins around the largest excess where more than half of the
+    // points at +o are excess.
+    double band_lo = INFINITY, band_hi = -INFINITY;
+    if (options.grow_excess_band && tau > options.grow_min_offset_m) {
+      constexpr double kBin = 0.001;
+      const int half = static_cast<int>(std::ceil(tau / kBin)) + 1;
+      std::vector<double> hist(static_cast<std::size_t>(2 * half + 1), 0.0);
+      for (int k = 0; k < n; ++k) {
+        const int i = pixel[static_cast<std::size_t>(k)];
+        if (comp[i] < 0 ||
+            stats[static_cast<std::size_t>(comp[i])].cluster != result.door_cluster ||
+            !in_window(i))
+          continue;
+        const int b =
+            static_cast<int>(std::lround((offset[static_cast<std::size_t>(k)] - door_mode) / kBin));
+        if (b >= -half && b <= half) hist[static_cast<std::size_t>(b + half)] += 1.0;
+      }
+      auto at = [&](int b) {  // 3-bin smoothing
+        double v = 0;
+        for (int d = -1; d <= 1; ++d)
+          if (b + d >= -half && b + d <= half) v += hist[static_cast<std::size_t>(b + d + half)];
+        return v;
+      };
+      const int b0 = static_cast<int>(std::ceil(options.grow_min_offset_m / kBin));
+      int best = -1;
+      double best_excess = 0.0;
+      for (int b = b0; b < half; ++b) {
+        const double excess = at(b) - at(-b);
+        if (excess > best_excess && excess > options.grow_excess_fraction * at(b)) {
+          best_excess = excess;
+          best = b;
+        }
+      }
+      if (best > 0 && best_excess >= options.min_handle_points) {
+        int lo = best, hi = best;
+        auto strong = [&](int b) { return at(b) - at(-b) > options.grow_excess_fraction * at(b); };
+        while (lo - 1 >= b0 && strong(lo - 1)) --lo;
+        while (hi + 1 < half && strong(hi + 1)) ++hi;
+        band_lo = (lo - 0.5) * kBin;
+        band_hi = (hi + 0.5) * kBin;
+      }
+    }
+    result.confidence.grow_band_m[0] = std::isfinite(band_lo) ? band_lo : 0.0;
+    result.confidence.grow_band_m[1] = std::isfinite(band_hi) ? band_hi : 0.0;
     const int grown = flood([&](int i) {
       if (comp[i] < 0) return false;
       if (stats[static_cast<std::size_t>(comp[i])].cluster != result.door_cluster) return false;
-      if (nx * p[i][0] + ny * p[i][1] - d0 - door_mode < tau) return false;
+      const double o = nx * p[i][0] + ny * p[i][1] - d0 - door_mode;
+      if (o < tau && !(o >= band_lo && o <= band_hi)) return false;
       const double a = across.x() * p[i][0] + across.y() * p[i][1];
       return a >= a_lo - g && a <= a_hi + g && p[i][2] >= u_lo - g && p[i][2] <= u_hi + g;
     });

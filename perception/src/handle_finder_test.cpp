@@ -135,6 +135,31 @@ TEST(FindHandle, FitsTheDoorToTheConfidentPointsWhenGivenAConfidence) {
                std::invalid_argument);
 }
 
+TEST(FindHandle, TakesTheRoseWhenDoorNoiseHidesItsOffsetButNotItsExcess) {
+  // 5 mm depth noise: a rose 1 cm out is within 4 noise sigmas of the door, but the door-cluster
+  // points near the handle at +1 cm outnumber those at -1 cm.
+  DoorSceneParams p;
+  p.wall_edge = false;
+  HandleOptions no_band;
+  no_band.grow_excess_band = false;
+  const SceneRun without = Find(p, 0.005, no_band);
+  const SceneRun with = Find(p, 0.005);
+  ASSERT_TRUE(without.result.found()) << without.result.detail;
+  ASSERT_TRUE(with.result.found()) << with.result.detail;
+  const OrientedBox truth = with.scene.HandleTruth();  // 5 cm rose, 2 cm bar
+  EXPECT_LT(without.result.box.size_m.y(), 0.035);
+  EXPECT_GT(with.result.box.size_m.y(), 0.045);
+  EXPECT_GT(with.result.confidence.grow_band_m[1], with.result.confidence.grow_band_m[0]);
+  EXPECT_GT(OrientedBoxIoU(truth, with.result.box),
+            OrientedBoxIoU(truth, without.result.box) + 0.1);
+  const double with_m =
+      CompareHandleBoxes(truth, with.result.box, with.result.door_normal_base).center_error_m;
+  const double without_m =
+      CompareHandleBoxes(truth, without.result.box, without.result.door_normal_base).center_error_m;
+  EXPECT_LT(with_m, 0.008);
+  EXPECT_LT(with_m, without_m);
+}
+
 TEST(FindHandle, ReportsSingleClusterWhenHandleIsFlush) {
   DoorSceneParams p;
   p.wall_edge = false;

@@ -64,6 +64,11 @@ struct HandleOptions {
   double grow_min_offset_m = 0.003;
   double grow_sigmas = 4.0;
   double grow_max_distance_m = 0.03;
+  /// Also grow into the offset band below that threshold where the door-cluster points near the
+  /// handle at +o outnumber those at -o (the door's noise is symmetric about the door, a rose is
+  /// not) by more than grow_excess_fraction of the points at +o.
+  bool grow_excess_band = true;
+  double grow_excess_fraction = 0.3;
   /// Beyond the thesis: the door is the farthest structure facing the camera (the handle, a
   /// frame or a protruding wall stand in front of it). When at least this fraction of the finite
   /// points lies more than 2 t behind the fitted door line, the line is fitted again to those
@@ -123,6 +128,8 @@ struct HandleConfidence {
   int door_behind_steps = 0;          ///< times the door line moved to a farther structure
   double door_noise_m = 0.0;          ///< robust std of the door's residuals (DoorLine)
   int n_door_fit_points = 0;          ///< points the door line was fitted to
+  /// The excess offset band grown into (from the door, metres); 0, 0 when none.
+  double grow_band_m[2] = {0.0, 0.0};
 };
 
 struct HandleTimings {
