@@ -396,16 +396,29 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
       constexpr double kBin = 0.001;
       const int half = static_cast<int>(std::ceil(tau / kBin)) + 1;
       std::vector<double> hist(static_cast<std::size_t>(2 * half + 1), 0.0);
-      for (int k = 0; k < n; ++k) {
-        const int i = pixel[static_cast<std::size_t>(k)];
-        if (comp[i] < 0 ||
-            stats[static_cast<std::size_t>(comp[i])].cluster != result.door_cluster ||
-            !in_window(i))
-          continue;
-        const int b =
-            static_cast<int>(std::lround((offset[static_cast<std::size_t>(k)] - door_mode) / kBin));
-        if (b >= -half && b <= half) hist[static_cast<std::size_t>(b + half)] += 1.0;
+      // Only the image rectangle around the handle can hold points within g of it: the
+      // handle's pixel box widened by g at the handle's own pixels-per-metre (times 2).
+      int r0 = rows, r1 = -1, c0 = cols, c1 = -1;
+      for (const int i : queue) {
+        r0 = std::min(r0, i / cols);
+        r1 = std::max(r1, i / cols);
+        c0 = std::min(c0, i % cols);
+        c1 = std::max(c1, i % cols);
       }
+      const double extent_m = std::max({a_hi - a_lo, u_hi - u_lo, 1e-3});
+      const double px_per_m = std::max(r1 - r0, c1 - c0) / extent_m;
+      const int m = static_cast<int>(std::ceil(2.0 * g * px_per_m)) + 1;
+      for (int r = std::max(0, r0 - m); r <= std::min(rows - 1, r1 + m); ++r)
+        for (int c = std::max(0, c0 - m); c <= std::min(cols - 1, c1 + m); ++c) {
+          const int i = r * cols + c;
+          if (comp[i] < 0 ||
+              stats[static_cast<std::size_t>(comp[i])].cluster != result.door_cluster ||
+              !in_window(i))
+            continue;
+          const double o = nx * p[i][0] + ny * p[i][1] - d0 - door_mode;
+          const int b = static_cast<int>(std::lround(o / kBin));
+          if (b >= -half && b <= half) hist[static_cast<std::size_t>(b + half)] += 1.0;
+        }
       auto at = [&](int b) {  // 3-bin smoothing
         double v = 0;
         for (int d = -1; d <= 1; ++d)
