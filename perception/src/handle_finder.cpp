@@ -40,6 +40,27 @@ double FillFraction(const OrientedBox& box, const std::vector<Eigen::Vector3f>& 
   return static_cast<double>(std::count(hit.begin(), hit.end(), 1)) / hit.size();
 }
 
+// The horizontal direction from the camera to the median of the points (per coordinate, over
+// at most ~4000 of them): where the camera looks.
+Eigen::Vector2d ViewDirection(const std::vector<Eigen::Vector2f>& xy,
+                              const Eigen::Vector3d& camera) {
+  if (xy.empty()) return Eigen::Vector2d::Zero();
+  const std::size_t stride = std::max<std::size_t>(1, xy.size() / 4000);
+  std::vector<float> xs, ys;
+  xs.reserve(xy.size() / stride + 1);
+  ys.reserve(xy.size() / stride + 1);
+  for (std::size_t i = 0; i < xy.size(); i += stride) {
+    xs.push_back(xy[i].x());
+    ys.push_back(xy[i].y());
+  }
+  auto median = [](std::vector<float>& v) {
+    auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+    std::nth_element(v.begin(), mid, v.end());
+    return static_cast<double>(*mid);
+  };
+  return Eigen::Vector2d(median(xs) - camera.x(), median(ys) - camera.y());
+}
+
 }  // namespace
 
 bool HandleOptions::IsValid(std::string* error) const {
@@ -57,6 +78,13 @@ bool HandleOptions::IsValid(std::string* error) const {
     return Fail(error, "grow_sigmas must not be negative");
   if (!(grow_max_distance_m >= 0.0) || !std::isfinite(grow_max_distance_m))
     return Fail(error, "grow_max_distance_m must not be negative");
+  if (!(door_behind_min_fraction >= 0.0 && door_behind_min_fraction <= 1.0))
+    return Fail(error, "door_behind_min_fraction must be in [0, 1]");
+  if (door_behind_max_steps < 0) return Fail(error, "door_behind_max_steps must not be negative");
+  if (!(min_door_fit_confidence >= 0.0 && min_door_fit_confidence <= 1.0))
+    return Fail(error, "min_door_fit_confidence must be in [0, 1]");
+  if (!(box_front_trim_fraction >= 0.0 && box_front_trim_fraction < 0.5))
+    return Fail(error, "box_front_trim_fraction must be in [0, 0.5)");
   if (!(box_round_ratio > 0.0) || !std::isfinite(box_round_ratio))
     return Fail(error, "box_round_ratio must be positive");
   if (!(fill_cell_m > 0.0) || !std::isfinite(fill_cell_m))
@@ -77,6 +105,10 @@ HandleOptions HandleOptions::Thesis() {
   o.door.min_iterations = 0;
   o.door.score_points = 0;
   o.box_round_ratio = 1.0;
+  o.door.max_view_angle_deg = 90.0;
+  o.door_behind_min_fraction = 0.0;
+  o.box_front_trim_fraction = 0.0;
+  o.min_door_fit_confidence = 0.0;
   return o;
 }
 
@@ -97,10 +129,10 @@ const char* ToString(HandleStatus status) {
 }
 
 HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
-                        const HandleOptions& options) {
+                        const HandleOptions& options, const cv::Mat& confidence) {
   HandleFinder finder(options);
   HandleResult result;
-  finder.Find(points_base_m, camera_position_base_m, &result);
+  finder.Find(points_base_m, camera_position_base_m, &result, confidence);
   return result;
 }
 
@@ -110,9 +142,12 @@ HandleFinder::HandleFinder(const HandleOptions& options) : options_(options) {
 }
 
 void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
-                        HandleResult* out) {
+                        HandleResult* out, const cv::Mat& confidence) {
   if (!points_base_m.empty() && points_base_m.type() != CV_32FC3)
     throw std::invalid_argument("FindHandle: the cloud must be CV_32FC3 (organized, base frame)");
+  if (!confidence.empty() &&
+      (confidence.type() != CV_32F || confidence.size() != points_base_m.size()))
+    throw std::invalid_argument("FindHandle: the confidence must be CV_32F of the cloud's size");
   if (!camera_position_base_m.allFinite())
     throw std::invalid_argument("FindHandle: the camera position is not finite");
   const HandleOptions& options = options_;
@@ -159,9 +194,48 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     result.timings.door_ms = MsSince(t0);
     return;
   }
+  // The points the door line is fitted to: the confident ones when a confidence is given.
+  const std::vector<Eigen::Vector2f>* fit = &xy;
+  if (!confidence.empty()) {
+    const cv::Mat conf = confidence.isContinuous() ? confidence : confidence.clone();
+    const float* cf = conf.ptr<float>();
+    const float min_conf = static_cast<float>(options.min_door_fit_confidence);
+    door_xy_.clear();
+    for (int k = 0; k < n; ++k)
+      if (cf[pixel[static_cast<std::size_t>(k)]] >= min_conf)
+        door_xy_.push_back(xy[static_cast<std::size_t>(k)]);
+    if (static_cast<int>(door_xy_.size()) >= options.min_points) fit = &door_xy_;
+  }
+  const int n_fit = static_cast<int>(fit->size());
+  result.confidence.n_door_fit_points = n_fit;
   DoorLine line;
-  const bool have_line = FitDoorLine(xy, options.door, &line);
-  const double inlier_fraction = have_line ? static_cast<double>(line.n_inliers) / n : 0.0;
+  const Eigen::Vector2d view = ViewDirection(*fit, camera_position_base_m);
+  bool have_line = FitDoorLine(*fit, options.door, &line, view);
+  // The door is the farthest structure facing the camera: refit behind the line while enough
+  // points lie there.
+  for (int step = 0;
+       have_line && options.door_behind_min_fraction > 0 && step < options.door_behind_max_steps;
+       ++step) {
+    Eigen::Vector2d nrm = line.normal;
+    if (nrm.dot(camera_position_base_m.head<2>() - line.point_m) < 0) nrm = -nrm;
+    const float bx = static_cast<float>(nrm.x()), by = static_cast<float>(nrm.y());
+    const float limit =
+        static_cast<float>(nrm.dot(line.point_m) - 2.0 * options.door.inlier_threshold_m);
+    const std::size_t need =
+        static_cast<std::size_t>(std::ceil(options.door_behind_min_fraction * n_fit));
+    std::vector<Eigen::Vector2f>& behind = behind_;
+    behind.clear();
+    for (const Eigen::Vector2f& q : *fit)
+      if (bx * q.x() + by * q.y() < limit) behind.push_back(q);
+    if (behind.size() < need) break;
+    DoorLine far;
+    if (!FitDoorLine(behind, options.door, &far, view) ||
+        static_cast<std::size_t>(far.n_inliers) < need)
+      break;
+    line = far;
+    ++result.confidence.door_behind_steps;
+  }
+  const double inlier_fraction = have_line ? static_cast<double>(line.n_inliers) / n_fit : 0.0;
   result.confidence.door_inlier_fraction = inlier_fraction;
   if (!have_line || inlier_fraction < options.min_door_inlier_fraction) {
     result.status = HandleStatus::kNoDoor;
@@ -309,10 +383,74 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
       u_hi = std::max(u_hi, static_cast<double>(p[i][2]));
     }
     const double g = options.grow_max_distance_m;
+    auto in_window = [&](int i) {
+      const double a = across.x() * p[i][0] + across.y() * p[i][1];
+      return a >= a_lo - g && a <= a_hi + g && p[i][2] >= u_lo - g && p[i][2] <= u_hi + g;
+    };
+    // Below tau: an offset band that the door's (symmetric) noise cannot explain. Histogram of
+    // the door-cluster offsets near the handle at 1 mm; at +o a base (rose) adds points that -o
+    // lacks. The band is the run of bins around the largest excess where more than half of the
+    // points at +o are excess.
+    double band_lo = INFINITY, band_hi = -INFINITY;
+    if (options.grow_excess_band && tau > options.grow_min_offset_m) {
+      constexpr double kBin = 0.001;
+      const int half = static_cast<int>(std::ceil(tau / kBin)) + 1;
+      std::vector<double> hist(static_cast<std::size_t>(2 * half + 1), 0.0);
+      // Only the image rectangle around the handle can hold points within g of it: the
+      // handle's pixel box widened by g at the handle's own pixels-per-metre (times 2).
+      int r0 = rows, r1 = -1, c0 = cols, c1 = -1;
+      for (const int i : queue) {
+        r0 = std::min(r0, i / cols);
+        r1 = std::max(r1, i / cols);
+        c0 = std::min(c0, i % cols);
+        c1 = std::max(c1, i % cols);
+      }
+      const double extent_m = std::max({a_hi - a_lo, u_hi - u_lo, 1e-3});
+      const double px_per_m = std::max(r1 - r0, c1 - c0) / extent_m;
+      const int m = static_cast<int>(std::ceil(2.0 * g * px_per_m)) + 1;
+      for (int r = std::max(0, r0 - m); r <= std::min(rows - 1, r1 + m); ++r)
+        for (int c = std::max(0, c0 - m); c <= std::min(cols - 1, c1 + m); ++c) {
+          const int i = r * cols + c;
+          if (comp[i] < 0 ||
+              stats[static_cast<std::size_t>(comp[i])].cluster != result.door_cluster ||
+              !in_window(i))
+            continue;
+          const double o = nx * p[i][0] + ny * p[i][1] - d0 - door_mode;
+          const int b = static_cast<int>(std::lround(o / kBin));
+          if (b >= -half && b <= half) hist[static_cast<std::size_t>(b + half)] += 1.0;
+        }
+      auto at = [&](int b) {  // 3-bin smoothing
+        double v = 0;
+        for (int d = -1; d <= 1; ++d)
+          if (b + d >= -half && b + d <= half) v += hist[static_cast<std::size_t>(b + d + half)];
+        return v;
+      };
+      const int b0 = static_cast<int>(std::ceil(options.grow_min_offset_m / kBin));
+      int best = -1;
+      double best_excess = 0.0;
+      for (int b = b0; b < half; ++b) {
+        const double excess = at(b) - at(-b);
+        if (excess > best_excess && excess > options.grow_excess_fraction * at(b)) {
+          best_excess = excess;
+          best = b;
+        }
+      }
+      if (best > 0 && best_excess >= options.min_handle_points) {
+        int lo = best, hi = best;
+        auto strong = [&](int b) { return at(b) - at(-b) > options.grow_excess_fraction * at(b); };
+        while (lo - 1 >= b0 && strong(lo - 1)) --lo;
+        while (hi + 1 < half && strong(hi + 1)) ++hi;
+        band_lo = (lo - 0.5) * kBin;
+        band_hi = (hi + 0.5) * kBin;
+      }
+    }
+    result.confidence.grow_band_m[0] = std::isfinite(band_lo) ? band_lo : 0.0;
+    result.confidence.grow_band_m[1] = std::isfinite(band_hi) ? band_hi : 0.0;
     const int grown = flood([&](int i) {
       if (comp[i] < 0) return false;
       if (stats[static_cast<std::size_t>(comp[i])].cluster != result.door_cluster) return false;
-      if (nx * p[i][0] + ny * p[i][1] - d0 - door_mode < tau) return false;
+      const double o = nx * p[i][0] + ny * p[i][1] - d0 - door_mode;
+      if (o < tau && !(o >= band_lo && o <= band_hi)) return false;
       const double a = across.x() * p[i][0] + across.y() * p[i][1];
       return a >= a_lo - g && a <= a_hi + g && p[i][2] >= u_lo - g && p[i][2] <= u_hi + g;
     });
@@ -338,7 +476,7 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     return;
   }
   result.box = FitHandleBox(handle_points, result.door_normal_base, result.door_offset_m,
-                            options.box_round_ratio);
+                            options.box_round_ratio, options.box_front_trim_fraction);
   result.n_points = static_cast<int>(handle_points.size());
   HandleConfidence& conf = result.confidence;
   conf.n_points = result.n_points;

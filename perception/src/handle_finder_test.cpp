@@ -81,6 +81,85 @@ TEST(FindHandle, ThesisSettingsStillFindTheLeverBar) {
   EXPECT_NEAR(run.result.box.size_m.z(), 0.068, 0.002);
 }
 
+TEST(FindHandle, TakesTheDoorBehindAProtrudingWallThatFillsMostOfTheView) {
+  DoorSceneParams p;
+  p.wall_edge = false;
+  p.lever = false;
+  DoorScene scene = MakeDoorScene(p);
+  // The knob 5 cm left of the view centre; a wall 8 cm in front of the door from 1 cm left of
+  // the centre across the rest of the view (more points than the door).
+  scene.boxes.clear();
+  scene.spheres.clear();
+  scene.boxes.push_back(
+      {scene.OnDoor(-0.05, 0, 0.005), scene.DoorAxes(), {0.02, 0.02, 0.005}, true});
+  scene.spheres.push_back({scene.OnDoor(-0.05, 0, 0.035), 0.02, true});
+  scene.boxes.push_back({scene.OnDoor(0.14, 0, 0.04), scene.DoorAxes(), {0.15, 2.0, 0.04}, false});
+  const cv::Mat points = DepthToPointsBase(scene.RenderDepth(), scene.camera, scene.T_base_camera);
+  const HandleResult r = FindHandle(points, scene.T_base_camera.translation());
+  ASSERT_TRUE(r.found()) << r.detail;
+  EXPECT_EQ(r.confidence.door_behind_steps, 1);
+  EXPECT_NEAR(r.door_normal_base.dot(scene.door_normal), 1.0, 1e-4);
+  EXPECT_NEAR(r.door_offset_m, scene.door_normal.dot(scene.door_point), 0.001);
+  EXPECT_GT(OrientedBoxIoU(scene.HandleTruth(), r.box), 0.7);
+  // The thesis takes the wall for the door: the knob lies behind it.
+  HandleOptions first_line;
+  first_line.door_behind_min_fraction = 0.0;
+  const HandleResult t = FindHandle(points, scene.T_base_camera.translation(), first_line);
+  EXPECT_NEAR(t.door_offset_m, scene.door_normal.dot(scene.door_point) + 0.08, 0.001);
+  EXPECT_FALSE(t.found());
+}
+
+TEST(FindHandle, FitsTheDoorToTheConfidentPointsWhenGivenAConfidence) {
+  const DoorScene scene = MakeDoorScene(DoorSceneParams{});
+  cv::Mat depth = scene.RenderDepth();
+  // Four of five columns are a slanted guess (+-2 cm across the view, as on untextured paint)
+  // with a low confidence; every fifth column is exact and confident.
+  cv::Mat confidence(depth.size(), CV_32F, cv::Scalar(0.9f));
+  for (int v = 0; v < depth.rows; ++v)
+    for (int u = 0; u < depth.cols; ++u) {
+      if (u % 5 == 0) continue;
+      depth.at<float>(v, u) += static_cast<float>(0.04 * (u / (depth.cols - 1.0) - 0.5));
+      confidence.at<float>(v, u) = 0.1f;
+    }
+  const cv::Mat points = DepthToPointsBase(depth, scene.camera, scene.T_base_camera);
+  const Eigen::Vector3d cam = scene.T_base_camera.translation();
+  auto normal_error_deg = [&](const HandleResult& r) {
+    return std::acos(std::min(1.0, r.door_normal_base.dot(scene.door_normal))) * 180.0 / M_PI;
+  };
+  const HandleResult all = FindHandle(points, cam);
+  EXPECT_GT(normal_error_deg(all), 3.0);
+  const HandleResult confident = FindHandle(points, cam, HandleOptions{}, confidence);
+  EXPECT_LT(normal_error_deg(confident), 0.2);
+  EXPECT_LT(confident.confidence.n_door_fit_points, all.n_finite_points / 4);
+  EXPECT_THROW(FindHandle(points, cam, HandleOptions{}, cv::Mat(3, 3, CV_32F)),
+               std::invalid_argument);
+}
+
+TEST(FindHandle, TakesTheRoseWhenDoorNoiseHidesItsOffsetButNotItsExcess) {
+  // 5 mm depth noise: a rose 1 cm out is within 4 noise sigmas of the door, but the door-cluster
+  // points near the handle at +1 cm outnumber those at -1 cm.
+  DoorSceneParams p;
+  p.wall_edge = false;
+  HandleOptions no_band;
+  no_band.grow_excess_band = false;
+  const SceneRun without = Find(p, 0.005, no_band);
+  const SceneRun with = Find(p, 0.005);
+  ASSERT_TRUE(without.result.found()) << without.result.detail;
+  ASSERT_TRUE(with.result.found()) << with.result.detail;
+  const OrientedBox truth = with.scene.HandleTruth();  // 5 cm rose, 2 cm bar
+  EXPECT_LT(without.result.box.size_m.y(), 0.035);
+  EXPECT_GT(with.result.box.size_m.y(), 0.045);
+  EXPECT_GT(with.result.confidence.grow_band_m[1], with.result.confidence.grow_band_m[0]);
+  EXPECT_GT(OrientedBoxIoU(truth, with.result.box),
+            OrientedBoxIoU(truth, without.result.box) + 0.1);
+  const double with_m =
+      CompareHandleBoxes(truth, with.result.box, with.result.door_normal_base).center_error_m;
+  const double without_m =
+      CompareHandleBoxes(truth, without.result.box, without.result.door_normal_base).center_error_m;
+  EXPECT_LT(with_m, 0.008);
+  EXPECT_LT(with_m, without_m);
+}
+
 TEST(FindHandle, ReportsSingleClusterWhenHandleIsFlush) {
   DoorSceneParams p;
   p.wall_edge = false;
