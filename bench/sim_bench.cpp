@@ -1,5 +1,6 @@
 // Render time of the simulated camera: one 656x491 frame of a 20-primitive tabletop scene
-// (projector on, two lights, one with shadows), on 1 thread and on all cores (the peer ratio).
+// (projector on, two lights, one with shadows), on 1 and 2 threads (the peer ratio), with fresh
+// output buffers per frame (Render) and with reused ones (RenderInto).
 //
 //   build/release/bench/armeye_bench --benchmark_filter=Sim
 #include <string>
@@ -72,6 +73,24 @@ void BM_SimRenderFrame(benchmark::State& state) {
   state.counters["px"] = scene.sensor.camera.width * scene.sensor.camera.height;
 }
 BENCHMARK(BM_SimRenderFrame)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The same frames rendered as a stream (a simulated camera): RenderInto reuses the previous
+// frame's buffers, so no fresh memory is touched (page faults are expensive on a VM).
+void BM_SimRenderFrameReuse(benchmark::State& state) {
+  const armeye::sim::Scene& scene = Scene20();
+  armeye::sim::RenderOptions options;
+  options.threads = static_cast<int>(state.range(0));
+  armeye::sim::RenderedView view;
+  armeye::sim::RenderScratch scratch;
+  int frame = 0;
+  for (auto _ : state) {
+    options.noise_seed = static_cast<std::uint64_t>(frame);
+    armeye::sim::RenderInto(scene, scene.sensor.camera, scene.trajectory.Pose(frame++ % 17),
+                            options, &view, &scratch);
+    benchmark::DoNotOptimize(view.image.data);
+  }
+}
+BENCHMARK(BM_SimRenderFrameReuse)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // Peer of BM_SimRenderFrame/1 in the same run: the same scene with the projector and the
 // shadows switched off (what the shadow rays and the dot pattern cost).

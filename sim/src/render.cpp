@@ -56,6 +56,12 @@ struct Placed {
   Eigen::Vector3d half_extents;  // local AABB
   Eigen::Vector3d center_base;
   double radius_m;  // bounding sphere, kInf for unbounded planes
+  // Bounded primitives: an axis-aligned box in the base frame holding the primitive, padded so
+  // that rounding can never make it reject a segment the exact test accepts.
+  Eigen::Vector3d box_lo_base, box_hi_base;
+  // Planes: the unit normal and offset (n . x = offset_m on the plane), base frame.
+  Eigen::Vector3d normal_base;
+  double offset_m;
   const Material* material;
   int label;
   int grain_axis;
@@ -77,6 +83,15 @@ std::vector<Placed> PlaceAll(const Scene& scene) {
       q.half_extents = detail::LocalHalfExtents(p.shape, p.size_m);
       q.center_base = q.t_base_local;
       q.radius_m = q.half_extents.allFinite() ? q.half_extents.norm() : kInf;
+      if (q.radius_m < kInf) {
+        const Eigen::Vector3d half_base = q.R_base_local.cwiseAbs() * q.half_extents;
+        const Eigen::Vector3d pad =
+            Eigen::Vector3d::Constant(1e-9 + 1e-9 * (q.t_base_local.norm() + q.radius_m));
+        q.box_lo_base = q.t_base_local - half_base - pad;
+        q.box_hi_base = q.t_base_local + half_base + pad;
+      }
+      q.normal_base = q.R_base_local.col(2);
+      q.offset_m = q.normal_base.dot(q.t_base_local);
       q.material = &scene.materials[static_cast<std::size_t>(p.material)];
       q.label = o.label;
       const Eigen::Vector3d e = q.half_extents.cwiseMin(1e6);
@@ -112,11 +127,12 @@ struct LightGrid {
   const std::vector<int>& Candidates(const Eigen::Vector3d& p) const {
     const Eigen::Vector3d q = R_view_base * (p - light_base);
     if (!(q.z() > 0.0) || cells == 0) return all;
-    const double x = q.x() / q.z(), y = q.y() / q.z();
-    const int cx = static_cast<int>(std::floor((x / half_tan + 1.0) * 0.5 * cells));
-    const int cy = static_cast<int>(std::floor((y / half_tan + 1.0) * 0.5 * cells));
-    if (cx < 0 || cy < 0 || cx >= cells || cy >= cells) return always;
-    return cell_prims[static_cast<std::size_t>(cy * cells + cx)];
+    const double gx = (q.x() / q.z() / half_tan + 1.0) * 0.5 * cells;
+    const double gy = (q.y() / q.z() / half_tan + 1.0) * 0.5 * cells;
+    if (!(gx >= 0.0 && gy >= 0.0 && gx < cells && gy < cells)) return always;
+    // Non-negative: truncation is the floor.
+    return cell_prims[static_cast<std::size_t>(static_cast<int>(gy) * cells +
+                                               static_cast<int>(gx))];
   }
   std::vector<int> all;
 };
@@ -133,6 +149,7 @@ struct Frame {
   bool projector;
   Eigen::Isometry3d T_projector_base;
   double projector_tan_half;
+  std::uint64_t dot_seed;              // the projector pattern's seed
   std::vector<LightGrid> light_grids;  // per Scene::lights entry
   LightGrid projector_grid;
 };
@@ -271,6 +288,7 @@ Frame Prepare(const Scene& scene, const PinholeCamera& camera, const Eigen::Isom
   BuildTiles(&f);
   f.projector = projector_on && scene.projector.enabled;
   f.T_projector_base = scene.projector.T_base_projector.inverse();
+  f.dot_seed = detail::Hash(scene.seed, 0xd075u);
   f.projector_tan_half = std::tan(0.5 * scene.projector.fov_deg * 3.14159265358979323846 / 180.0);
   for (const PointLight& l : scene.lights)
     f.light_grids.push_back(l.shadows ? BuildLightGrid(f.prims, l.position_m) : LightGrid{});
@@ -282,19 +300,41 @@ Frame Prepare(const Scene& scene, const PinholeCamera& camera, const Eigen::Isom
 // True when the segment p + t (q - p), t in (0, 1), hits any primitive. `self` is the primitive
 // p lies on, skipped: every shape is convex, so it cannot hide a point on its own surface from a
 // light on the outer side of the tangent plane (the caller only asks for those).
+// Conservative: false only when the segment p + t d, t in [0, 1], misses the box [lo, hi]
+// (slab test; inv_d = 1 / d componentwise, unused where d is 0).
+bool SegmentMayHitBox(const Eigen::Vector3d& p, const Eigen::Vector3d& d,
+                      const Eigen::Vector3d& inv_d, const Eigen::Vector3d& lo,
+                      const Eigen::Vector3d& hi) {
+  double t0 = 0.0, t1 = 1.0;
+  for (int i = 0; i < 3; ++i) {
+    if (d[i] == 0.0) {
+      if (p[i] < lo[i] || p[i] > hi[i]) return false;
+      continue;
+    }
+    double a = (lo[i] - p[i]) * inv_d[i], b = (hi[i] - p[i]) * inv_d[i];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
 bool Occluded(const Frame& f, const LightGrid& grid, const Eigen::Vector3d& p,
               const Eigen::Vector3d& q, int self) {
   const Eigen::Vector3d d = q - p;
-  const double dd = d.squaredNorm();
+  const Eigen::Vector3d inv_d = d.cwiseInverse();
   for (int k : grid.Candidates(p)) {
     if (k == self) continue;
     const Placed& prim = f.prims[static_cast<std::size_t>(k)];
-    if (prim.radius_m < kInf) {
-      // Distance from the bounding sphere's centre to the segment.
-      const Eigen::Vector3d w = prim.center_base - p;
-      const double t = std::clamp(w.dot(d) / dd, 0.0, 1.0);
-      if ((w - t * d).squaredNorm() > prim.radius_m * prim.radius_m) continue;
+    if (prim.shape == Shape::kPlane) {
+      // Both ends strictly on one side: the segment cannot cross the plane.
+      const double sp = prim.normal_base.dot(p) - prim.offset_m;
+      const double sq = prim.normal_base.dot(q) - prim.offset_m;
+      if ((sp > 1e-12 && sq > 1e-12) || (sp < -1e-12 && sq < -1e-12)) continue;
     }
+    if (prim.radius_m < kInf && !SegmentMayHitBox(p, d, inv_d, prim.box_lo_base, prim.box_hi_base))
+      continue;
     const Eigen::Vector3d o_l = prim.R_local_base * (p - prim.t_base_local);
     const Eigen::Vector3d d_l = prim.R_local_base * d;
     if (detail::IntersectLocal(prim.shape, prim.size, o_l, d_l, 0.0, 1.0) < kInf) return true;
@@ -308,13 +348,15 @@ struct Shade {
 };
 
 Shade ShadePoint(const Frame& f, int self, const Eigen::Vector3d& p_local,
-                 const Eigen::Vector3d& p_base, const Eigen::Vector3d& view_dir_base) {
+                 const Eigen::Vector3d& p_base, const Eigen::Vector3d& view_dir_base,
+                 detail::NoiseCache* cache) {
   const Scene& s = *f.scene;
   const Placed& prim = f.prims[static_cast<std::size_t>(self)];
   const Material& m = *prim.material;
   Eigen::Vector3d n = prim.R_base_local * detail::NormalLocal(prim.shape, prim.size, p_local);
   if (n.dot(view_dir_base) > 0.0) n = -n;  // two-sided (planes; inside views)
-  const Eigen::Vector3d albedo = detail::Albedo(m, p_local, prim.grain_axis, prim.texture_seed);
+  const Eigen::Vector3d albedo =
+      detail::Albedo(m, p_local, prim.grain_axis, prim.texture_seed, cache);
   const Eigen::Vector3d v = -view_dir_base;
   const Eigen::Vector3d p_off = p_base + kShadowOffsetM * n;
   const bool metal = m.reflectivity > 0.0;
@@ -342,7 +384,7 @@ Shade ShadePoint(const Frame& f, int self, const Eigen::Vector3d& p_local,
   out.base = albedo * diffuse + specular;
   if (metal) {
     const Eigen::Vector3d r = view_dir_base - 2.0 * view_dir_base.dot(n) * n;
-    out.base += (m.reflectivity * detail::EnvironmentRadiance(r)) * m.color;
+    out.base += (m.reflectivity * detail::EnvironmentRadiance(r, cache)) * m.color;
   }
   out.pattern = Eigen::Vector3d::Zero();
   if (f.projector) {
@@ -358,7 +400,7 @@ Shade ShadePoint(const Frame& f, int self, const Eigen::Vector3d& p_local,
         const double res = pr.resolution_px;
         const double dots = cos_in > 0.0
                                 ? detail::DotPattern((x + 1.0) * 0.5 * res, (y + 1.0) * 0.5 * res,
-                                                     pr.dot_density, detail::Hash(s.seed, 0xd075u))
+                                                     pr.dot_density, f.dot_seed)
                                 : 0.0;
         // Shadow rays only where a dot lands.
         if (dots > 0.0 && !(pr.shadows && Occluded(f, f.projector_grid, p_off,
@@ -396,54 +438,70 @@ void ParallelRows(int rows, int threads, const RowFn& fn) {
   for (std::thread& t : pool) t.join();
 }
 
-// Radiance -> 8-bit: exposure, response curve, optical blur, seeded read noise, rounding.
-// Works in place on `radiance` (CV_32F), which it overwrites.
-cv::Mat Develop(cv::Mat& radiance, const Sensor& sensor, bool noise, std::uint64_t seed,
-                int threads) {
-  const int channels = radiance.channels();
-  cv::Mat& value = radiance;
-  const int width = radiance.cols * channels;
-  // The response curve 255 e^gamma, tabulated and interpolated linearly (error < 0.01 levels).
-  constexpr int kLut = 4096;
-  std::vector<float> lut(kLut + 2);
-  for (int i = 0; i <= kLut + 1; ++i)
-    lut[static_cast<std::size_t>(i)] = static_cast<float>(
-        255.0 * std::pow(std::min(1.0, static_cast<double>(i) / kLut), sensor.gamma));
-  ParallelRows(radiance.rows, threads, [&](int r) {
-    const float* in = radiance.ptr<float>(r);
-    float* out = value.ptr<float>(r);
-    for (int i = 0; i < width; ++i) {
-      const double e = std::clamp(static_cast<double>(in[i]) * sensor.exposure, 0.0, 1.0) * kLut;
-      const int k = static_cast<int>(e);
-      const double t = e - k;
-      out[i] = static_cast<float>(lut[static_cast<std::size_t>(k)] * (1.0 - t) +
-                                  lut[static_cast<std::size_t>(k) + 1] * t);
-    }
-  });
+// The sensor's response to radiance: exposure, clipping and the curve 255 e^gamma, tabulated
+// and interpolated linearly (error < 0.01 levels).
+class Response {
+ public:
+  explicit Response(const Sensor& sensor) : exposure_(sensor.exposure), lut_(kLut + 2) {
+    for (int i = 0; i <= kLut + 1; ++i)
+      lut_[static_cast<std::size_t>(i)] = static_cast<float>(
+          255.0 * std::pow(std::min(1.0, static_cast<double>(i) / kLut), sensor.gamma));
+  }
+  /// Radiance (as stored, float) -> linear 8-bit level before noise and rounding.
+  float operator()(float radiance) const {
+    const double e = std::clamp(static_cast<double>(radiance) * exposure_, 0.0, 1.0) * kLut;
+    const int k = static_cast<int>(e);
+    const double t = e - k;
+    return static_cast<float>(lut_[static_cast<std::size_t>(k)] * (1.0 - t) +
+                              lut_[static_cast<std::size_t>(k) + 1] * t);
+  }
+
+ private:
+  static constexpr int kLut = 4096;
+  double exposure_;
+  std::vector<float> lut_;
+};
+
+// Response levels -> 8-bit image: optical blur, seeded read noise, rounding. Blurs `levels`
+// (CV_32F, the Response of the radiance) in place and writes `image` (reusing its memory when
+// it has the right size and type).
+void Develop(cv::Mat& levels, const Sensor& sensor, bool noise, std::uint64_t seed, int threads,
+             cv::Mat* image) {
+  const int channels = levels.channels();
+  const int width = levels.cols * channels;
   if (sensor.blur_sigma_px > 0.0)
-    cv::GaussianBlur(value, value, cv::Size(0, 0), sensor.blur_sigma_px, sensor.blur_sigma_px,
+    cv::GaussianBlur(levels, levels, cv::Size(0, 0), sensor.blur_sigma_px, sensor.blur_sigma_px,
                      cv::BORDER_REPLICATE);
-  cv::Mat out(radiance.size(), CV_8UC(channels));
-  ParallelRows(radiance.rows, threads, [&](int r) {
-    const float* in = value.ptr<float>(r);
-    std::uint8_t* o = out.ptr<std::uint8_t>(r);
+  image->create(levels.size(), CV_8UC(channels));
+  const bool add_noise = noise && sensor.noise_sigma > 0.0;
+  ParallelRows(levels.rows, threads, [&](int r) {
+    const float* in = levels.ptr<float>(r);
+    std::uint8_t* o = image->ptr<std::uint8_t>(r);
+    const std::uint64_t row_seed =
+        seed + static_cast<std::uint64_t>(r) * static_cast<std::uint64_t>(width);
     for (int i = 0; i < width; ++i) {
       double v = in[i];
-      if (noise && sensor.noise_sigma > 0.0)
-        v += sensor.noise_sigma *
-             detail::Gaussian(seed +
-                              static_cast<std::uint64_t>(r) * static_cast<std::uint64_t>(width) +
-                              static_cast<std::uint64_t>(i));
-      o[i] = static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+      if (add_noise)
+        v += sensor.noise_sigma * detail::Gaussian(row_seed + static_cast<std::uint64_t>(i));
+      // Round half away from zero (std::lround) on the clamped value: v + 0.5 >= 0.5 there.
+      o[i] = static_cast<std::uint8_t>(static_cast<int>(std::clamp(v, 0.0, 255.0) + 0.5));
     }
   });
-  return out;
 }
 
 }  // namespace
 
 RenderedView Render(const Scene& scene, const PinholeCamera& camera,
                     const Eigen::Isometry3d& T_base_camera, const RenderOptions& options) {
+  RenderedView out;
+  RenderInto(scene, camera, T_base_camera, options, &out);
+  return out;
+}
+
+void RenderInto(const Scene& scene, const PinholeCamera& camera,
+                const Eigen::Isometry3d& T_base_camera, const RenderOptions& options,
+                RenderedView* view, RenderScratch* scratch) {
+  if (!view) throw std::invalid_argument("Render: no output view given");
   std::string why;
   if (!scene.IsValid(&why))
     throw std::invalid_argument("Render: scene '" + scene.name + "': " + why);
@@ -457,13 +515,20 @@ RenderedView Render(const Scene& scene, const PinholeCamera& camera,
   const bool color = scene.sensor.color;
   const bool split = f.projector && options.want_image_without_pattern;
   const int type = color ? CV_32FC3 : CV_32FC1;
-  cv::Mat radiance(h, w, type), radiance_plain;
+  RenderScratch local_scratch;
+  RenderScratch& scr = scratch ? *scratch : local_scratch;
+  // The radiance buffers hold the sensor's Response to the radiance (what Develop takes).
+  cv::Mat& radiance = scr.levels;
+  cv::Mat& radiance_plain = scr.levels_without_pattern;
+  radiance.create(h, w, type);
   if (split) radiance_plain.create(h, w, type);
-  RenderedView out;
+  RenderedView& out = *view;
   out.depth_m.create(h, w, CV_32F);
   out.labels.create(h, w, CV_16U);
   const bool distorted = camera.HasDistortion();
   const int threads = ThreadCount(options.threads);
+  const Response response(scene.sensor);
+  const float nothing = response(0.0f);
 
   ParallelRows(h, threads, [&](int v) {
     float* rad = radiance.ptr<float>(v);
@@ -471,6 +536,7 @@ RenderedView Render(const Scene& scene, const PinholeCamera& camera,
     float* depth = out.depth_m.ptr<float>(v);
     std::uint16_t* label = out.labels.ptr<std::uint16_t>(v);
     const int ty = v / kTile;
+    detail::NoiseCache cache;
     for (int u = 0; u < w; ++u) {
       const std::vector<int>& cand =
           f.tile_prims[static_cast<std::size_t>(ty * f.tiles_x + u / kTile)];
@@ -499,8 +565,8 @@ RenderedView Render(const Scene& scene, const PinholeCamera& camera,
         depth[u] = std::numeric_limits<float>::quiet_NaN();
         label[u] = 0;
         for (int c = 0; c < ch; ++c) {
-          rad[u * ch + c] = 0.0f;
-          if (rad_plain) rad_plain[u * ch + c] = 0.0f;
+          rad[u * ch + c] = nothing;
+          if (rad_plain) rad_plain[u * ch + c] = nothing;
         }
         continue;
       }
@@ -511,30 +577,32 @@ RenderedView Render(const Scene& scene, const PinholeCamera& camera,
       const Eigen::Vector3d p_base = f.c_base + best_t * d_base;
       depth[u] = static_cast<float>(best_t);
       label[u] = static_cast<std::uint16_t>(p.label);
-      const Shade s = ShadePoint(f, best, p_local, p_base, d_base.normalized());
+      const Shade s = ShadePoint(f, best, p_local, p_base, d_base.normalized(), &cache);
       if (color) {
         // BGR order in memory.
         for (int c = 0; c < 3; ++c) {
-          rad[u * 3 + c] = static_cast<float>(s.base[2 - c] + s.pattern[2 - c]);
-          if (rad_plain) rad_plain[u * 3 + c] = static_cast<float>(s.base[2 - c]);
+          rad[u * 3 + c] = response(static_cast<float>(s.base[2 - c] + s.pattern[2 - c]));
+          if (rad_plain) rad_plain[u * 3 + c] = response(static_cast<float>(s.base[2 - c]));
         }
       } else {
         const Eigen::Vector3d luma(0.299, 0.587, 0.114);
-        rad[u] = static_cast<float>(luma.dot(s.base + s.pattern));
-        if (rad_plain) rad_plain[u] = static_cast<float>(luma.dot(s.base));
+        rad[u] = response(static_cast<float>(luma.dot(s.base + s.pattern)));
+        if (rad_plain) rad_plain[u] = response(static_cast<float>(luma.dot(s.base)));
       }
     }
   });
 
   const std::uint64_t seed = detail::Hash(scene.seed, options.noise_seed, 0x1a6eu);
-  out.image = Develop(radiance, scene.sensor, options.sensor_noise, seed, threads);
-  if (options.want_image_without_pattern) {
+  Develop(radiance, scene.sensor, options.sensor_noise, seed, threads, &out.image);
+  if (!options.want_image_without_pattern) {
+    out.image_without_pattern.release();
+  } else if (split) {
     // The appearance image is a separate exposure: its own noise.
-    out.image_without_pattern = split ? Develop(radiance_plain, scene.sensor, options.sensor_noise,
-                                                detail::Hash(seed, 0xa77eu), threads)
-                                      : out.image.clone();
+    Develop(radiance_plain, scene.sensor, options.sensor_noise, detail::Hash(seed, 0xa77eu),
+            threads, &out.image_without_pattern);
+  } else {
+    out.image.copyTo(out.image_without_pattern);
   }
-  return out;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -784,6 +852,7 @@ Scan RenderScan(const Scene& scene, const ScanRenderOptions& options) {
   scan.camera = scene.sensor.camera;
   scan.reference = scene.trajectory.reference;
   const bool projector = scene.projector.enabled;
+  RenderScratch scratch;  // the frames' outputs are kept, the intermediate buffers reused
   for (int i = 0; i < scene.trajectory.count; ++i) {
     RenderOptions ro;
     ro.sensor_noise = options.sensor_noise;
@@ -791,7 +860,8 @@ Scan RenderScan(const Scene& scene, const ScanRenderOptions& options) {
     ro.noise_seed = static_cast<std::uint64_t>(i);
     ro.want_image_without_pattern = projector && i == scan.reference;
     const Eigen::Isometry3d T = scene.trajectory.Pose(i);
-    RenderedView view = Render(scene, scan.camera, T, ro);
+    RenderedView view;
+    RenderInto(scene, scan.camera, T, ro, &view, &scratch);
     ScanFrame frame;
     frame.image = view.image;
     frame.T_base_camera = T;

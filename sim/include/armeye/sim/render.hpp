@@ -53,6 +53,25 @@ struct RenderedView {
 RenderedView Render(const Scene& scene, const PinholeCamera& camera,
                     const Eigen::Isometry3d& T_base_camera, const RenderOptions& options = {});
 
+/// Intermediate full-frame buffers of RenderInto, kept by a caller that renders many frames so
+/// that their memory is reused. Contents between calls are unspecified. Not thread-safe: one
+/// scratch per concurrent call.
+struct RenderScratch {
+  cv::Mat levels;                  ///< CV_32F: the sensor response to the radiance, before blur
+  cv::Mat levels_without_pattern;  ///< the same without the projector (appearance image)
+};
+
+/// Render() into `view`, for callers that render a stream of frames (a simulated camera, a
+/// benchmark, RenderScan): each of view's matrices is reused when it already has the right size
+/// and type (cv::Mat::create, so headers sharing its data see it overwritten: clone a frame you
+/// keep), and `scratch` (optional) supplies the intermediate buffers. Fresh memory costs page
+/// faults (on the 2-core VM of docs/sim.md, about a fifth of a frame's render time). The result
+/// is the same as Render()'s, bit for bit. Throws std::invalid_argument as Render() does, or
+/// when `view` is null. Thread-safe for distinct views and scratches.
+void RenderInto(const Scene& scene, const PinholeCamera& camera,
+                const Eigen::Isometry3d& T_base_camera, const RenderOptions& options,
+                RenderedView* view, RenderScratch* scratch = nullptr);
+
 /// Ground-truth handle box (thesis 2.3 axes) of the scene's handle as seen from a view: the tight
 /// box of the handle's geometry in front of the door plane and inside the view's frustum. Axes
 /// rows: long axis = largest principal direction of the geometry projected on the door plane,
