@@ -122,13 +122,15 @@ struct LightGrid {
   Eigen::Matrix3d R_view_base;  // rows: grid x, grid y, mean direction
   double half_tan = 1.0;        // the grid spans [-half_tan, half_tan]^2 in x/z, y/z
   int cells = 0;
-  std::vector<std::vector<int>> cell_prims;  // bounded primitives per cell (plus `always`)
+  double cell_scale = 0.0, cell_offset = 0.0;  // cell coordinate = (x/z) cell_scale + cell_offset
+  std::vector<std::vector<int>> cell_prims;    // bounded primitives per cell (plus `always`)
   std::vector<int> always;
   const std::vector<int>& Candidates(const Eigen::Vector3d& p) const {
     const Eigen::Vector3d q = R_view_base * (p - light_base);
     if (!(q.z() > 0.0) || cells == 0) return all;
-    const double gx = (q.x() / q.z() / half_tan + 1.0) * 0.5 * cells;
-    const double gy = (q.y() / q.z() / half_tan + 1.0) * 0.5 * cells;
+    const double inv_z = 1.0 / q.z();
+    const double gx = q.x() * inv_z * cell_scale + cell_offset;
+    const double gy = q.y() * inv_z * cell_scale + cell_offset;
     if (!(gx >= 0.0 && gy >= 0.0 && gx < cells && gy < cells)) return always;
     // Non-negative: truncation is the floor.
     return cell_prims[static_cast<std::size_t>(static_cast<int>(gy) * cells +
@@ -242,11 +244,19 @@ LightGrid BuildLightGrid(const std::vector<Placed>& prims, const Eigen::Vector3d
         everywhere = true;
         break;
       }
-      r.x0 = std::min(r.x0, q.x() / q.z());
-      r.x1 = std::max(r.x1, q.x() / q.z());
-      r.y0 = std::min(r.y0, q.y() / q.z());
-      r.y1 = std::max(r.y1, q.y() / q.z());
+      const double inv_z = 1.0 / q.z();
+      r.x0 = std::min(r.x0, q.x() * inv_z);
+      r.x1 = std::max(r.x1, q.x() * inv_z);
+      r.y0 = std::min(r.y0, q.y() * inv_z);
+      r.y1 = std::max(r.y1, q.y() * inv_z);
     }
+    // Rounding of a shadowed point's direction versus the corners': pad.
+    const double pad =
+        1e-9 * (1.0 + std::max({std::abs(r.x0), std::abs(r.x1), std::abs(r.y0), std::abs(r.y1)}));
+    r.x0 -= pad;
+    r.x1 += pad;
+    r.y0 -= pad;
+    r.y1 += pad;
     if (everywhere) {
       g.always.push_back(k);
       continue;
@@ -257,8 +267,10 @@ LightGrid BuildLightGrid(const std::vector<Placed>& prims, const Eigen::Vector3d
   g.half_tan = extent * 1.001;
   g.cells = kCells;
   g.cell_prims.assign(static_cast<std::size_t>(kCells * kCells), {});
+  g.cell_scale = 0.5 * kCells / g.half_tan;
+  g.cell_offset = 0.5 * kCells;
   auto cell = [&](double t) {
-    return std::clamp(static_cast<int>(std::floor((t / g.half_tan + 1.0) * 0.5 * kCells)), 0,
+    return std::clamp(static_cast<int>(std::floor(t * g.cell_scale + g.cell_offset)), 0,
                       kCells - 1);
   };
   // Primitives in index order in every cell, so that the shadow test order is fixed.
@@ -323,7 +335,8 @@ bool SegmentMayHitBox(const Eigen::Vector3d& p, const Eigen::Vector3d& d,
 bool Occluded(const Frame& f, const LightGrid& grid, const Eigen::Vector3d& p,
               const Eigen::Vector3d& q, int self) {
   const Eigen::Vector3d d = q - p;
-  const Eigen::Vector3d inv_d = d.cwiseInverse();
+  Eigen::Vector3d inv_d;
+  bool have_inv_d = false;  // most segments meet only self and planes: no divisions then
   for (int k : grid.Candidates(p)) {
     if (k == self) continue;
     const Placed& prim = f.prims[static_cast<std::size_t>(k)];
@@ -333,8 +346,13 @@ bool Occluded(const Frame& f, const LightGrid& grid, const Eigen::Vector3d& p,
       const double sq = prim.normal_base.dot(q) - prim.offset_m;
       if ((sp > 1e-12 && sq > 1e-12) || (sp < -1e-12 && sq < -1e-12)) continue;
     }
-    if (prim.radius_m < kInf && !SegmentMayHitBox(p, d, inv_d, prim.box_lo_base, prim.box_hi_base))
-      continue;
+    if (prim.radius_m < kInf) {
+      if (!have_inv_d) {
+        inv_d = d.cwiseInverse();
+        have_inv_d = true;
+      }
+      if (!SegmentMayHitBox(p, d, inv_d, prim.box_lo_base, prim.box_hi_base)) continue;
+    }
     const Eigen::Vector3d o_l = prim.R_local_base * (p - prim.t_base_local);
     const Eigen::Vector3d d_l = prim.R_local_base * d;
     if (detail::IntersectLocal(prim.shape, prim.size, o_l, d_l, 0.0, 1.0) < kInf) return true;

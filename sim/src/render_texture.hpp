@@ -218,8 +218,9 @@ inline double DotPattern(double x, double y, double density, std::uint64_t seed)
   const double fx = Floor(x - 0.5), fy = Floor(y - 0.5);
   const auto ix = static_cast<std::int64_t>(fx), iy = static_cast<std::int64_t>(fy);
   const double tx = x - 0.5 - fx, ty = y - 0.5 - fy;
+  // Branch-free: lit or not is a coin flip per pattern pixel.
   auto dot = [&](std::int64_t u, std::int64_t v) {
-    return Lattice(u, v, 0x9a77e2eULL, seed) < density ? 1.0 : 0.0;
+    return static_cast<double>(static_cast<int>(Lattice(u, v, 0x9a77e2eULL, seed) < density));
   };
   const double d00 = dot(ix, iy), d10 = dot(ix + 1, iy);
   const double d01 = dot(ix, iy + 1), d11 = dot(ix + 1, iy + 1);
