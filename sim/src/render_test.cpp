@@ -205,6 +205,45 @@ TEST(Render, IsDeterministicAcrossThreadCountsAndConcurrentCalls) {
   EXPECT_EQ(std::memcmp(a.depth_m.data, d.depth_m.data, a.depth_m.total() * sizeof(float)), 0);
 }
 
+TEST(RenderInto, ReusesTheBuffersOfThePreviousFrameAndGivesRendersBytes) {
+  Scene s = BaseScene();
+  s.materials[0].texture = Texture::kNoise;
+  s.projector.enabled = true;
+  s.projector.T_base_projector = LookAt({0, 0.05, 0.05}, {1, 0, 0});
+  s.objects.push_back(Thing("wall", Role::kSupport, 0,
+                            {Part(Shape::kPlane, Eigen::Vector3d::Zero(), {1.2, 0, 0},
+                                  AxisToR(-Eigen::Vector3d::UnitX()))}));
+  s.objects.push_back(Thing(
+      "ball", Role::kObject, 1,
+      {Part(Shape::kSphere, {0.08, 0, 0}, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity(), 1)},
+      {1.0, 0.05, 0.0}));
+  const PinholeCamera cam = SmallCamera();
+  RenderOptions o;
+  o.threads = 2;
+  o.want_image_without_pattern = true;
+  RenderedView view;
+  RenderScratch scratch;
+  RenderInto(s, cam, s.trajectory.Pose(0), o, &view, &scratch);
+  const std::uint8_t* image_data = view.image.data;
+  const std::uint8_t* depth_data = view.depth_m.data;
+  // A second frame from elsewhere, with other noise, into the same memory.
+  o.noise_seed = 3;
+  const Eigen::Isometry3d T = s.trajectory.Pose(4);
+  RenderInto(s, cam, T, o, &view, &scratch);
+  EXPECT_EQ(view.image.data, image_data);
+  EXPECT_EQ(view.depth_m.data, depth_data);
+  const RenderedView fresh = Render(s, cam, T, o);
+  EXPECT_EQ(cv::norm(fresh.image, view.image, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(fresh.image_without_pattern, view.image_without_pattern, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(fresh.labels, view.labels, cv::NORM_INF), 0.0);
+  EXPECT_EQ(std::memcmp(fresh.depth_m.data, view.depth_m.data, fresh.depth_m.total() * 4), 0);
+  // Not asked for any more: empty, as Render() leaves it.
+  o.want_image_without_pattern = false;
+  RenderInto(s, cam, T, o, &view, &scratch);
+  EXPECT_TRUE(view.image_without_pattern.empty());
+  EXPECT_THROW(RenderInto(s, cam, T, o, nullptr), std::invalid_argument);
+}
+
 TEST(Render, ProjectorAddsDotsThatTheAppearanceImageLacks) {
   Scene s = BaseScene();
   s.projector.enabled = true;
