@@ -313,23 +313,19 @@ Frame Prepare(const Scene& scene, const PinholeCamera& camera, const Eigen::Isom
 // p lies on, skipped: every shape is convex, so it cannot hide a point on its own surface from a
 // light on the outer side of the tangent plane (the caller only asks for those).
 // Conservative: false only when the segment p + t d, t in [0, 1], misses the box [lo, hi]
-// (slab test; inv_d = 1 / d componentwise, unused where d is 0).
-bool SegmentMayHitBox(const Eigen::Vector3d& p, const Eigen::Vector3d& d,
-                      const Eigen::Vector3d& inv_d, const Eigen::Vector3d& lo,
-                      const Eigen::Vector3d& hi) {
+// (slab test; inv_d = 1 / d componentwise, IEEE: +-inf where d is 0).
+bool SegmentMayHitBox(const Eigen::Vector3d& p, const Eigen::Vector3d& inv_d,
+                      const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  // Branch-free (which boxes a shadow ray passes is unpredictable). Where d[i] is 0, inv_d[i]
+  // is +-inf and the slab is (-inf, inf) or empty; a NaN (p exactly on a face, d[i] = 0) leaves
+  // the interval as it is (std::max/min return their first argument then): conservative.
   double t0 = 0.0, t1 = 1.0;
   for (int i = 0; i < 3; ++i) {
-    if (d[i] == 0.0) {
-      if (p[i] < lo[i] || p[i] > hi[i]) return false;
-      continue;
-    }
-    double a = (lo[i] - p[i]) * inv_d[i], b = (hi[i] - p[i]) * inv_d[i];
-    if (a > b) std::swap(a, b);
-    t0 = std::max(t0, a);
-    t1 = std::min(t1, b);
-    if (t0 > t1) return false;
+    const double a = (lo[i] - p[i]) * inv_d[i], b = (hi[i] - p[i]) * inv_d[i];
+    t0 = std::max(t0, std::min(a, b));
+    t1 = std::min(t1, std::max(a, b));
   }
-  return true;
+  return t0 <= t1;
 }
 
 bool Occluded(const Frame& f, const LightGrid& grid, const Eigen::Vector3d& p,
@@ -351,7 +347,7 @@ bool Occluded(const Frame& f, const LightGrid& grid, const Eigen::Vector3d& p,
         inv_d = d.cwiseInverse();
         have_inv_d = true;
       }
-      if (!SegmentMayHitBox(p, d, inv_d, prim.box_lo_base, prim.box_hi_base)) continue;
+      if (!SegmentMayHitBox(p, inv_d, prim.box_lo_base, prim.box_hi_base)) continue;
     }
     const Eigen::Vector3d o_l = prim.R_local_base * (p - prim.t_base_local);
     const Eigen::Vector3d d_l = prim.R_local_base * d;
@@ -418,7 +414,7 @@ Shade ShadePoint(const Frame& f, int self, const Eigen::Vector3d& p_local,
         const double res = pr.resolution_px;
         const double dots = cos_in > 0.0
                                 ? detail::DotPattern((x + 1.0) * 0.5 * res, (y + 1.0) * 0.5 * res,
-                                                     pr.dot_density, f.dot_seed)
+                                                     pr.dot_density, f.dot_seed, cache)
                                 : 0.0;
         // Shadow rays only where a dot lands.
         if (dots > 0.0 && !(pr.shadows && Occluded(f, f.projector_grid, p_off,

@@ -145,6 +145,14 @@ struct NoiseCache {
   LatticeCell texture[4];      // Albedo: noise octaves; wood warp 0-1; sand dunes 1-3
   LatticeCell fine;            // Albedo: wood pores; sand grains
   LatticeCell environment[2];  // EnvironmentRadiance
+  // DotPattern: the four pattern pixels around the last lookup.
+  struct {
+    std::int64_t ix = 0, iy = 0;
+    std::uint64_t seed = 0;
+    double density = 0.0;
+    bool valid = false;
+    double d00 = 0.0, d10 = 0.0, d01 = 0.0, d11 = 0.0;
+  } dots;
 };
 
 /// Albedo (linear RGB) of a material at a local point. `grain_axis` is the primitive's longest
@@ -214,7 +222,10 @@ inline double EnvironmentRadiance(const Eigen::Vector3d& r, NoiseCache* cache = 
 
 /// The projector's random-dot pattern at pattern coordinates (pixels, continuous), in [0, 1]:
 /// each pattern pixel is lit with probability `density`, bilinearly interpolated (lens blur).
-inline double DotPattern(double x, double y, double density, std::uint64_t seed) {
+/// `cache` (optional, per thread) only saves hashing: the next pixel of a row mostly looks up
+/// the same pattern pixels, or the next column of them.
+inline double DotPattern(double x, double y, double density, std::uint64_t seed,
+                         NoiseCache* cache = nullptr) {
   const double fx = Floor(x - 0.5), fy = Floor(y - 0.5);
   const auto ix = static_cast<std::int64_t>(fx), iy = static_cast<std::int64_t>(fy);
   const double tx = x - 0.5 - fx, ty = y - 0.5 - fy;
@@ -222,8 +233,38 @@ inline double DotPattern(double x, double y, double density, std::uint64_t seed)
   auto dot = [&](std::int64_t u, std::int64_t v) {
     return static_cast<double>(static_cast<int>(Lattice(u, v, 0x9a77e2eULL, seed) < density));
   };
-  const double d00 = dot(ix, iy), d10 = dot(ix + 1, iy);
-  const double d01 = dot(ix, iy + 1), d11 = dot(ix + 1, iy + 1);
+  double d00, d10, d01, d11;
+  auto* c = cache ? &cache->dots : nullptr;
+  if (c && c->valid && c->iy == iy && c->seed == seed && c->density == density &&
+      (c->ix == ix || c->ix + 1 == ix)) {
+    if (c->ix == ix) {
+      d00 = c->d00;
+      d10 = c->d10;
+      d01 = c->d01;
+      d11 = c->d11;
+    } else {  // one pattern column further: its left column is the cached right one
+      d00 = c->d10;
+      d01 = c->d11;
+      d10 = dot(ix + 1, iy);
+      d11 = dot(ix + 1, iy + 1);
+    }
+  } else {
+    d00 = dot(ix, iy);
+    d10 = dot(ix + 1, iy);
+    d01 = dot(ix, iy + 1);
+    d11 = dot(ix + 1, iy + 1);
+  }
+  if (c) {
+    c->ix = ix;
+    c->iy = iy;
+    c->seed = seed;
+    c->density = density;
+    c->valid = true;
+    c->d00 = d00;
+    c->d10 = d10;
+    c->d01 = d01;
+    c->d11 = d11;
+  }
   const double a = d00 + (d10 - d00) * tx;
   const double b = d01 + (d11 - d01) * tx;
   return a + (b - a) * ty;
