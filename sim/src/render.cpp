@@ -537,6 +537,9 @@ void RenderInto(const Scene& scene, const PinholeCamera& camera,
   radiance.create(h, w, type);
   if (split) radiance_plain.create(h, w, type);
   RenderedView& out = *view;
+  // Two outputs on one buffer (a caller's `a = b` header copy) would overwrite each other.
+  if (!out.image_without_pattern.empty() && out.image_without_pattern.data == out.image.data)
+    out.image_without_pattern.release();
   out.depth_m.create(h, w, CV_32F);
   out.labels.create(h, w, CV_16U);
   const bool distorted = camera.HasDistortion();
