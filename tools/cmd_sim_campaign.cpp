@@ -737,8 +737,10 @@ class Campaign {
     } else {
       Failure(id, s.name + " not reported on rt/armeye/status");
     }
-    // Motion stopped, measured at the drives (after a kill there are none: nothing moves).
-    Pump(0.1);
+    // Motion stopped, measured at the drives (after a kill there are none: nothing moves). A
+    // bus-off master cannot command the stop: the drives stop on their own SYNC watchdog
+    // (150 ms of silence, then braking), so that is waited for first.
+    Pump(s.name == "bus_off" ? 0.3 : 0.1);
     if (s.name != "kill_drives") {
       if (const double v = MaxDriveSpeed(); v > 1e-4) {
         Failure(id, "joints still moving at " + std::to_string(v) + " rad/s after " + s.name);
