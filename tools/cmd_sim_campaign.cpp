@@ -272,9 +272,11 @@ class Campaign {
       ++runs_;
       RunOne(i, s);
       if (!CheckAlive("run " + std::to_string(i) + " (" + s.name + ")")) break;
-      if (i + 1 == kSoakBaselineRuns) baseline_ = Settled();
-      if ((i + 1) % kSoakBaselineRuns == 0)
-        rss_series_mb_.push_back(UsageOf(daemon_->pid()).rss_mb);
+      if ((i + 1) % kSoakBaselineRuns == 0) {  // settled: after the worker's malloc_trim
+        const ProcessUsage u = Settled();
+        if (i + 1 == kSoakBaselineRuns) baseline_ = u;
+        rss_series_mb_.push_back(u.rss_mb);
+      }
     }
     // It still serves.
     if (daemon_alive_) {

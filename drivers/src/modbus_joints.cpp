@@ -215,6 +215,17 @@ void ModbusJointBus::StopAll(const std::string& reason) {
 Status ModbusJointBus::Read(std::vector<JointState>* states) {
   if (!open_) return Status::Error("Modbus joints on " + endpoint_ + ": not open");
   silent_units_.clear();  // a new cycle: every unit is asked again
+  if (stopped_) {
+    // A servo whose exchanges failed may still hear the master (only its answers are lost or
+    // garbled, and its own watchdog is fed by the requests): while the arm is stopped, tell it
+    // every cycle to switch off, before its feedback read. A unit that does not answer costs
+    // the same one timeout budget per cycle either way (its read is then not sent).
+    for (std::size_t j = 0; j < servos_.size(); ++j) {
+      if (servos_[j].unreachable) {
+        (void)WriteServo(j, modbus::kControlQuickStop, servos_[j].feedback.position_counts);
+      }
+    }
+  }
   bool new_fault = false;
   bool pressed = false;
   const Status estop_status = ReadEstop(&pressed);
