@@ -7,6 +7,20 @@
 
 namespace armeye {
 
+void CanHealth::Apply(const can::Frame& error_frame) {
+  const can::ErrorFrameInfo e = can::DecodeErrorFrame(error_frame);
+  ++error_frames;
+  last_error = e.Describe();
+  if (e.bus_off) bus_off = true;
+  if (e.restarted || e.back_to_active) {
+    bus_off = false;
+    error_passive = false;
+    error_warning = false;
+  }
+  if (e.error_passive()) error_passive = true;
+  if (e.rx_warning || e.tx_warning) error_warning = true;
+}
+
 std::int64_t MonotonicNowNs() {
   timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);

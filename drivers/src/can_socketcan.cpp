@@ -206,17 +206,7 @@ Status SocketCanBus::Receive(can::Frame* frame, std::int64_t* stamp_ns, bool* re
   *stamp_ns = realtime != 0 ? RealtimeToMonotonic(realtime) : MonotonicNowNs();
   *received = true;
   if (frame->error) {
-    const can::ErrorFrameInfo e = can::DecodeErrorFrame(*frame);
-    ++health_.error_frames;
-    health_.last_error = e.Describe();
-    if (e.bus_off) health_.bus_off = true;
-    if (e.restarted || e.back_to_active) {
-      health_.bus_off = false;
-      health_.error_passive = false;
-      health_.error_warning = false;
-    }
-    if (e.error_passive()) health_.error_passive = true;
-    if (e.rx_warning || e.tx_warning) health_.error_warning = true;
+    health_.Apply(*frame);
   } else {
     ++health_.rx_frames;
   }

@@ -211,19 +211,9 @@ Status VirtualCanBus::Receive(can::Frame* frame, std::int64_t* stamp_ns, bool* r
   }
   *stamp_ns = MonotonicNowNs();
   *received = true;
-  if (frame->error) {  // as SocketCanBus::Receive
-    const can::ErrorFrameInfo e = can::DecodeErrorFrame(*frame);
+  if (frame->error) {
     std::lock_guard<std::mutex> lock(error_mu_);
-    ++errors_.error_frames;
-    errors_.last_error = e.Describe();
-    if (e.bus_off) errors_.bus_off = true;
-    if (e.restarted || e.back_to_active) {
-      errors_.bus_off = false;
-      errors_.error_passive = false;
-      errors_.error_warning = false;
-    }
-    if (e.error_passive()) errors_.error_passive = true;
-    if (e.rx_warning || e.tx_warning) errors_.error_warning = true;
+    errors_.Apply(*frame);
   } else {
     ++rx_;
   }

@@ -27,6 +27,10 @@ struct CanHealth {
   std::uint64_t rx_frames = 0;
   std::uint64_t tx_frames = 0;
   std::string last_error;  ///< description of the last error frame, empty if none
+
+  /// Takes in one SocketCAN error frame (frame.error): counts it, records its description,
+  /// sets bus-off / error-passive / warning, and clears them on a restart or back-to-active.
+  void Apply(const can::Frame& error_frame);
 };
 
 class CanBus {
