@@ -96,12 +96,22 @@ Daemon::Daemon(DaemonConfig config, DaemonParts parts, DdsNode& dds, ServiceNoti
 Daemon::~Daemon() {
   if (state() != LifecycleState::kFinalized) Shutdown(2.0);
   if (worker_.joinable()) worker_.join();
+  StopRecoverThread();
+}
+
+void Daemon::StopRecoverThread() {
   {
     std::lock_guard<std::mutex> lock(recover_mutex_);
-    recover_stop_ = true;
+    recover_stop_ = true;  // a recovery in progress finishes (it sees shutdown_ and gives up)
     recover_cv_.notify_one();
   }
   if (recover_thread_.joinable()) recover_thread_.join();
+}
+
+void Daemon::CountRejected() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++report_.requests_rejected;
+  ++version_;
 }
 
 LifecycleState Daemon::state() const {
@@ -233,11 +243,7 @@ Status Daemon::Recover() {
 
 void Daemon::RecoverInBackground(const ScanRequest& r) {
   if (recovering_) {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++report_.requests_rejected;
-      ++version_;
-    }
+    CountRejected();
     return Respond(r, ResultStatus::kBusy, "recover: a recovery is already running");
   }
   recovering_ = true;
@@ -261,11 +267,7 @@ void Daemon::RecoverLoop() {
     if (s) {
       Respond(r, ResultStatus::kOk, "recovered: active");
     } else {
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        ++report_.requests_rejected;
-        ++version_;
-      }
+      CountRejected();
       Respond(r, ResultStatus::kFailed, "recover: " + s.message());
     }
     recovering_ = false;
@@ -538,12 +540,7 @@ bool Daemon::Shutdown(double grace_s) {
   if (notifier_) notifier_->Stopping("stopping: motion stopped, drives disabled");
   job_cancel_ = true;
   shutdown_ = true;
-  {
-    std::lock_guard<std::mutex> lock(recover_mutex_);
-    recover_stop_ = true;  // a recovery in progress finishes (it sees shutdown_ and gives up)
-    recover_cv_.notify_one();
-  }
-  if (recover_thread_.joinable()) recover_thread_.join();
+  StopRecoverThread();
   if (parts_.arm) {
     std::lock_guard<std::mutex> lock(arm_mutex_);
     parts_.arm->Disable();

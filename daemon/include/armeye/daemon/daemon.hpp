@@ -92,6 +92,8 @@ class Daemon {
   /// A RECOVER request in the error state: Recover() on recover_thread_, answered when done.
   void RecoverInBackground(const ScanRequest& r);
   void RecoverLoop();
+  void StopRecoverThread();  ///< ends recover_thread_ (after the recovery it runs, if any)
+  void CountRejected();      ///< one more rejected request in the status
   ScanResult RunJob(const Job& job);
 
   DaemonConfig config_;
