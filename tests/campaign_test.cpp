@@ -1,9 +1,9 @@
 // The fault campaign (armeye sim campaign) end to end: the simulated drives, armeyed on them over
 // loopback DDS, and a short campaign with drive faults mid-scan (one needing a CiA 402 fault
 // reset), a killed drive process, Modbus garbage, CAN bus-off, a missing camera frame, malformed
-// requests and DDS readers joining and leaving. Every check of the campaign must hold. The bus timeouts are widened as in daemon_sim_test (a loaded 2-core CI
-// host otherwise starves the 20 ms Modbus timeout); the campaign measures detection against
-// whatever the configuration says.
+// requests and DDS readers joining and leaving. Every check of the campaign must hold. The bus
+// timeouts are widened as in daemon_sim_test (a loaded 2-core CI host otherwise starves the 20 ms
+// Modbus timeout); the campaign measures detection against whatever the configuration says.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
