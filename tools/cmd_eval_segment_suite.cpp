@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <sstream>
 
@@ -57,6 +58,7 @@ struct Series {
 // Per method: every object counts; an empty result scores 0 (as the thesis' collapsed objects).
 struct MethodSeries {
   Series f1, precision, recall, mean_b, max_b, seconds;
+  std::map<std::string, Series> stage_seconds;  // stage -> seconds per object
   int collapses = 0, growths = 0, failed = 0, below_half = 0;
 };
 
@@ -104,7 +106,9 @@ int RunSuite(const SuiteOptions& opt) {
     std::vector<fs::path> kept;
     for (std::size_t i = 0; i < scans.size(); ++i) {
       const bool in_split = opt.split == "all" || (opt.split == "train") == (i % 2 == 0);
-      const bool named = opt.only.empty() || scans[i].filename().string() == opt.only;
+      const std::vector<std::string> only = SplitList(opt.only);
+      const bool named = only.empty() || std::find(only.begin(), only.end(),
+                                                   scans[i].filename().string()) != only.end();
       if (in_split && named) kept.push_back(scans[i]);
     }
     scans.swap(kept);
@@ -180,6 +184,11 @@ int RunSuite(const SuiteOptions& opt) {
           st.max_b.Add(o.max_boundary_px);
         }
         st.seconds.Add(r.total_seconds);
+        nlohmann::json stages = nlohmann::json::object();
+        for (const auto& [stage, sec] : r.timings_s) {
+          stages[stage] = sec;
+          st.stage_seconds[stage].Add(sec);
+        }
         st.collapses += r.collapse_detected;
         st.growths += r.growth_detected;
         st.failed += r.outcome == OneClickOutcome::kFailed || !error.empty();
@@ -192,7 +201,8 @@ int RunSuite(const SuiteOptions& opt) {
                              {"pixels", r.pixels},
                              {"iterations", r.history.size()},
                              {"outcome", error.empty() ? OneClickOutcomeName(r.outcome) : "error"},
-                             {"seconds", r.total_seconds}};
+                             {"seconds", r.total_seconds},
+                             {"stage_seconds", stages}};
         if (!error.empty()) mj["error"] = error;
         row[OneClickMethodName(methods[mi])] = mj;
         if (!opt.json) {
@@ -209,6 +219,8 @@ int RunSuite(const SuiteOptions& opt) {
   nlohmann::json summary = nlohmann::json::object();
   for (std::size_t mi = 0; mi < methods.size(); ++mi) {
     const MethodSeries& st = stats[mi];
+    nlohmann::json stages = nlohmann::json::object();
+    for (const auto& [stage, ser] : st.stage_seconds) stages[stage] = ser.Mean();
     summary[OneClickMethodName(methods[mi])] = {{"objects", st.f1.v.size()},
                                                 {"f1", st.f1.Json()},
                                                 {"precision", st.precision.Json()},
@@ -216,6 +228,7 @@ int RunSuite(const SuiteOptions& opt) {
                                                 {"mean_boundary_px", st.mean_b.Json()},
                                                 {"max_boundary_px", st.max_b.Json()},
                                                 {"seconds_per_object", st.seconds.Json()},
+                                                {"stage_seconds_mean", stages},
                                                 {"below_f1_0_5", st.below_half},
                                                 {"collapses_detected", st.collapses},
                                                 {"growth_detected", st.growths},
@@ -271,6 +284,11 @@ int RunSuite(const SuiteOptions& opt) {
               << ", growth " << st.growths << ", failed " << st.failed << ", time per object "
               << st.seconds.Mean() << " s (max "
               << *std::max_element(st.seconds.v.begin(), st.seconds.v.end()) << ")\n";
+    std::cout << "        mean s per object by stage:";
+    for (const auto& [stage, ser] : st.stage_seconds) {
+      std::cout << " " << stage << " " << std::setprecision(3) << ser.Mean();
+    }
+    std::cout << "\n";
   }
   return 0;
 }
@@ -286,7 +304,7 @@ void SetupEvalSegmentSuite(CLI::App& app, Run& run) {
   app.add_option("--split", opt->split, "all, train (even positions) or test (odd)")
       ->check(CLI::IsMember({"all", "train", "test"}));
   app.add_option("--params", opt->params, "params.yaml of the chapter-3 energy");
-  app.add_option("--only", opt->only, "Only the scan with this folder name");
+  app.add_option("--only", opt->only, "Only the scans with these folder names (comma list)");
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(
       "Every object is segmented once per method from one click at its innermost pixel; an empty "

@@ -12,7 +12,8 @@ namespace armeye {
 // in O(1) per pixel from integral images of 1, x, y, z and the six second moments. Coordinates
 // are taken relative to the image's mean point so the double sums do not cancel.
 cv::Mat ComputeCurvature(const cv::Mat& depth_m, const PinholeCamera& camera,
-                         const FeatureOptions& options, cv::Mat* valid_mask, cv::Mat* normals) {
+                         const FeatureOptions& options, cv::Mat* valid_mask, cv::Mat* normals,
+                         const cv::Mat& mask) {
   if (depth_m.empty() || depth_m.type() != CV_32F) {
     throw std::invalid_argument("curvature: depth must be CV_32F metres");
   }
@@ -21,6 +22,9 @@ cv::Mat ComputeCurvature(const cv::Mat& depth_m, const PinholeCamera& camera,
   }
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument(error);
+  if (!mask.empty() && (mask.size() != depth_m.size() || mask.type() != CV_8U)) {
+    throw std::invalid_argument("curvature: mask must be CV_8U of the depth's size");
+  }
   const cv::Mat P = DepthToPointsCamera(depth_m, camera);
   const int w = P.cols, h = P.rows, r = options.curvature_half_window_px;
   // Reference point: mean of valid points.
@@ -70,9 +74,10 @@ cv::Mat ComputeCurvature(const cv::Mat& depth_m, const PinholeCamera& camera,
     float* kp = kappa.ptr<float>(y);
     std::uint8_t* vp = valid.ptr<std::uint8_t>(y);
     cv::Vec3f* np = normals ? normals->ptr<cv::Vec3f>(y) : nullptr;
+    const std::uint8_t* mp = mask.empty() ? nullptr : mask.ptr<std::uint8_t>(y);
     for (int x = 0; x < w; ++x) {
       if (np) np[x] = cv::Vec3f(0, 0, 0);
-      if (!std::isfinite(p[x][2])) continue;
+      if (!std::isfinite(p[x][2]) || (mp && !mp[x])) continue;
       const int x0 = std::max(0, x - r), x1 = std::min(w, x + r + 1);
       const Sums& A = I[static_cast<std::size_t>(y1) * W + x1];
       const Sums& B = I[static_cast<std::size_t>(y0) * W + x1];

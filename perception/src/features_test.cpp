@@ -59,6 +59,32 @@ TEST(Curvature, IsZeroOnAPlaneAndSignedOnBumpsAndCreases) {
   EXPECT_LT(ComputeCurvature(groove, cam, o).at<float>(40, 60), -1e-3f);
 }
 
+TEST(Curvature, ComputesOnlyTheMaskedPixelsWithTheFullNeighbourhoods) {
+  const int w = 120, h = 80;
+  const PinholeCamera cam = Camera(w, h);
+  cv::Mat groove(h, w, CV_32F);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      groove.at<float>(y, x) = static_cast<float>(1.0 - 0.5 * std::abs((x - cam.cx) / cam.fx));
+    }
+  }
+  cv::Mat valid_all, valid_part, n_all, n_part;
+  const cv::Mat k_all = ComputeCurvature(groove, cam, FeatureOptions{}, &valid_all, &n_all);
+  cv::Mat mask(h, w, CV_8U, cv::Scalar(0));
+  mask(cv::Rect(50, 30, 20, 20)).setTo(255);
+  const cv::Mat k_part =
+      ComputeCurvature(groove, cam, FeatureOptions{}, &valid_part, &n_part, mask);
+  EXPECT_EQ(cv::countNonZero(valid_part), 400);
+  EXPECT_EQ(cv::countNonZero(valid_part != (valid_all & mask)), 0);
+  EXPECT_EQ(cv::norm(k_part, k_all, cv::NORM_INF, mask), 0.0);
+  cv::Mat rest = k_part.clone();
+  rest.setTo(0, mask);
+  EXPECT_EQ(cv::countNonZero(rest), 0);
+  EXPECT_THROW(
+      ComputeCurvature(groove, cam, FeatureOptions{}, nullptr, nullptr, cv::Mat(10, 10, CV_8U)),
+      std::invalid_argument);
+}
+
 TEST(Curvature, MarksUnknownDepthInvalidAndRejectsWrongSizes) {
   const PinholeCamera cam = Camera(40, 30);
   cv::Mat d(30, 40, CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));

@@ -193,8 +193,10 @@ cv::Mat ProjectTexture(const std::vector<cv::Mat>& bank, const cv::Mat& sample_m
   X.conservativeResize(n_f, c);
   const Eigen::VectorXd mean = X.rowwise().mean();
   X.colwise() -= mean;
-  const Eigen::MatrixXd C =
-      X * X.transpose() / static_cast<double>(std::max<Eigen::Index>(1, c - 1));
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(n_f, n_f);
+  C.selfadjointView<Eigen::Lower>().rankUpdate(
+      X, 1.0 / static_cast<double>(std::max<Eigen::Index>(1, c - 1)));
+  C = C.selfadjointView<Eigen::Lower>();
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(C);
   // Leading components: the largest eigenvalues are last.
   Eigen::MatrixXf P(dims, n_f);

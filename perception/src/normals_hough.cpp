@@ -1,13 +1,35 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <random>
 #include <stdexcept>
 #include <vector>
 
 #include "armeye/perception/normals.hpp"
 
 namespace armeye {
+namespace {
+
+// splitmix64: a counter-based generator, so every pixel draws its own stream from (seed, x, y)
+// and a pixel's normal does not depend on which other pixels were computed (the mask).
+struct PixelRng {
+  std::uint64_t state;
+  PixelRng(std::uint32_t seed, int x, int y)
+      : state((static_cast<std::uint64_t>(seed) << 32) ^
+              (static_cast<std::uint64_t>(static_cast<std::uint32_t>(y)) << 16) ^
+              static_cast<std::uint64_t>(static_cast<std::uint32_t>(x)) * 0x9E3779B97F4A7C15ull) {}
+  std::uint64_t Next() {
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  /// Uniform in [0, n) (Lemire's multiply-shift on 32 random bits).
+  std::uint32_t Below(std::uint32_t n) {
+    return static_cast<std::uint32_t>(((Next() >> 32) * static_cast<std::uint64_t>(n)) >> 32);
+  }
+};
+
+}  // namespace
 
 bool HoughNormalOptions::IsValid(std::string* error) const {
   auto fail = [&](const char* m) {
@@ -43,38 +65,41 @@ cv::Mat HoughNormals(const cv::Mat& points, const HoughNormalOptions& o, const c
   std::vector<int> votes(static_cast<std::size_t>(nb));
   std::vector<cv::Vec3f> sums(static_cast<std::size_t>(nb));
   std::vector<int> touched;
-  std::vector<cv::Vec3f> nbr;
-  std::mt19937 rng(o.seed);
+  std::vector<cv::Vec3f> nbr(
+      static_cast<std::size_t>((2 * o.half_window_px + 1) * (2 * o.half_window_px + 1)));
   const float scale = static_cast<float>(nb_side) / 4.0f;  // projected disk radius 2
   for (int y = 0; y < points.rows; ++y) {
     for (int x = 0; x < points.cols; ++x) {
       if (!mask.empty() && !mask.at<std::uint8_t>(y, x)) continue;
       const cv::Vec3f p0 = points.at<cv::Vec3f>(y, x);
       if (!std::isfinite(p0[2])) continue;
-      nbr.clear();
-      for (int dy = -r; dy <= r; ++dy) {
-        const int yy = y + dy;
-        if (yy < 0 || yy >= points.rows) continue;
+      // The valid neighbours relative to p0, and the window's extent (largest squared offset).
+      std::size_t count = 0;
+      float extent2 = 0;
+      const int y0 = std::max(0, y - r), y1 = std::min(points.rows - 1, y + r);
+      const int x0 = std::max(0, x - r), x1 = std::min(points.cols - 1, x + r);
+      for (int yy = y0; yy <= y1; ++yy) {
         const cv::Vec3f* row = points.ptr<cv::Vec3f>(yy);
-        for (int dx = -r; dx <= r; ++dx) {
-          const int xx = x + dx;
-          if (xx < 0 || xx >= points.cols || (dx == 0 && dy == 0)) continue;
-          if (std::isfinite(row[xx][2])) nbr.push_back(row[xx] - p0);
+        for (int xx = x0; xx <= x1; ++xx) {
+          const cv::Vec3f& q = row[xx];
+          if (!std::isfinite(q[2]) || (xx == x && yy == y)) continue;
+          const cv::Vec3f d(q[0] - p0[0], q[1] - p0[1], q[2] - p0[2]);
+          extent2 = std::max(extent2, d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+          nbr[count++] = d;
         }
       }
-      if (static_cast<int>(nbr.size()) < o.min_points) continue;
-      float extent2 = 0;
-      for (const cv::Vec3f& d : nbr) extent2 = std::max(extent2, d.dot(d));
+      if (static_cast<int>(count) < o.min_points) continue;
       const float min_edge2 =
           static_cast<float>(o.min_edge_fraction * o.min_edge_fraction) * extent2;
-      std::uniform_int_distribution<int> pick(0, static_cast<int>(nbr.size()) - 1);
+      PixelRng rng(o.seed, x, y);
+      const auto n_nbr = static_cast<std::uint32_t>(count);
       touched.clear();
-      int best = -1, best_votes = 0;
+      int best = -1, best_votes = 0, second_votes = 0;
       const float view_len = std::sqrt(p0.dot(p0));
       const cv::Vec3f view = p0 * (1.0f / view_len);
       for (int t = 0; t < o.triangles; ++t) {
-        const cv::Vec3f& a = nbr[static_cast<std::size_t>(pick(rng))];
-        const cv::Vec3f& b = nbr[static_cast<std::size_t>(pick(rng))];
+        const cv::Vec3f& a = nbr[rng.Below(n_nbr)];
+        const cv::Vec3f& b = nbr[rng.Below(n_nbr)];
         const cv::Vec3f ab = b - a;
         if (a.dot(a) < min_edge2 || b.dot(b) < min_edge2 || ab.dot(ab) < min_edge2) continue;
         cv::Vec3f n = a.cross(b);
@@ -93,10 +118,18 @@ cv::Mat HoughNormals(const cv::Mat& points, const HoughNormalOptions& o, const c
         if (votes[static_cast<std::size_t>(bin)] == 0) touched.push_back(bin);
         const int v = ++votes[static_cast<std::size_t>(bin)];
         sums[static_cast<std::size_t>(bin)] += n;
-        if (v > best_votes) {
+        if (bin == best) {
+          best_votes = v;
+        } else if (v > best_votes) {
+          second_votes = best_votes;
           best_votes = v;
           best = bin;
+        } else if (v > second_votes) {
+          second_votes = v;
         }
+        // Boulch and Marlet's stopping rule in its exact form: stop once the remaining triangles
+        // cannot change the winning bin.
+        if (best_votes - second_votes > o.triangles - 1 - t) break;
       }
       if (best >= 0) {
         cv::Vec3f n = sums[static_cast<std::size_t>(best)];

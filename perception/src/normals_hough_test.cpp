@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "armeye/core/camera.hpp"
 #include "armeye/perception/features.hpp"
@@ -77,6 +78,40 @@ TEST(HoughNormals, KeepTheCreaseSharpWhereLeastSquaresBlurIt) {
   EXPECT_GT(ls_err, 2 * hough_err);
   // Far from the crease both agree with the plane.
   EXPECT_LT(angle_deg(hough, crease + 12, 24), 2.0);
+}
+
+TEST(HoughNormals, GiveEachPixelTheSameNormalWhateverTheMask) {
+  PinholeCamera cam;
+  cam.width = 64;
+  cam.height = 48;
+  cam.fx = cam.fy = 300;
+  cam.cx = 31.5;
+  cam.cy = 23.5;
+  const cv::Mat pts = DepthToPointsCamera(RidgeDepth(cam, 32), cam);
+  const cv::Mat all = HoughNormals(pts, {});
+  cv::Mat mask(pts.size(), CV_8U, cv::Scalar(0));
+  cv::rectangle(mask, cv::Rect(20, 10, 25, 20), cv::Scalar(255), -1);
+  const cv::Mat part = HoughNormals(pts, {}, mask);
+  int compared = 0;
+  for (int y = 0; y < pts.rows; ++y) {
+    for (int x = 0; x < pts.cols; ++x) {
+      const cv::Vec3f a = all.at<cv::Vec3f>(y, x), b = part.at<cv::Vec3f>(y, x);
+      if (!mask.at<std::uint8_t>(y, x)) {
+        EXPECT_TRUE(std::isnan(b[0]));
+        continue;
+      }
+      ASSERT_TRUE(std::isfinite(a[0]));
+      EXPECT_EQ(a, b) << "at " << x << ", " << y;
+      ++compared;
+    }
+  }
+  EXPECT_EQ(compared, 25 * 20);
+  // A plane: every triangle votes for one bin, so drawing stops early; the normal is the plane's.
+  HoughNormalOptions o;
+  o.triangles = 1000;
+  const cv::Vec3f n = HoughNormals(pts, o).at<cv::Vec3f>(24, 50);
+  const double t = 35 * M_PI / 180;
+  EXPECT_NEAR(std::abs(n[0] * std::sin(t) - n[2] * std::cos(t)), 1.0, 1e-3);
 }
 
 TEST(HoughNormals, LeavesUnknownDepthAndMaskedPixelsNaN) {

@@ -42,19 +42,22 @@ void BinnedKde::Finish(double sigma) {
     for (int i = -r; i <= r; ++i)
       k[static_cast<std::size_t>(i + r)] = std::exp(-0.5 * i * i / (sigma * sigma));
     std::vector<double> tmp(counts_.size());
+    const std::size_t b = static_cast<std::size_t>(bins_);
     std::size_t stride = 1;
     for (int d = dims_ - 1; d >= 0; --d) {
-      const std::size_t b = static_cast<std::size_t>(bins_);
-      for (std::size_t i = 0; i < counts_.size(); ++i) {
-        const int pos = static_cast<int>((i / stride) % b);
-        double s = 0;
-        for (int o = -r; o <= r; ++o) {
-          const int q = pos + o;
-          if (q < 0 || q >= bins_) continue;
-          s += k[static_cast<std::size_t>(o + r)] *
-               counts_[i + static_cast<std::size_t>(q - pos) * stride];
+      // The grid as outer x bins x stride: convolve along the middle index.
+      const std::size_t outer = counts_.size() / (b * stride);
+      std::fill(tmp.begin(), tmp.end(), 0.0);
+      for (std::size_t o = 0; o < outer; ++o) {
+        const std::size_t base = o * b * stride;
+        for (int q = 0; q < bins_; ++q) {
+          double* out = &tmp[base + static_cast<std::size_t>(q) * stride];
+          for (int off = std::max(-r, -q); off <= std::min(r, bins_ - 1 - q); ++off) {
+            const double kw = k[static_cast<std::size_t>(off + r)];
+            const double* in = &counts_[base + static_cast<std::size_t>(q + off) * stride];
+            for (std::size_t i = 0; i < stride; ++i) out[i] += kw * in[i];
+          }
         }
-        tmp[i] = s;
       }
       counts_.swap(tmp);
       stride *= b;
@@ -69,19 +72,6 @@ void BinnedKde::Finish(double sigma) {
     // -ln of the density per bin in units of the uniform density (the same for both models).
     neg_log_[i] = static_cast<float>(-std::log(p / uniform));
   }
-}
-
-double EllipsoidModel::NegLogRatio(double f) const {
-  if (!valid) return 0.0;
-  // eq. 4.6 (the Gaussian normalised as a density, 1 / (sqrt(2 pi) sigma)) and eq. 4.7.
-  const double p_bg = 1.0 / std::max(max_f - min_f, 1e-12);
-  double nl_obj;
-  if (f >= 0) {
-    nl_obj = 0.5 * f * f / (sigma_al * sigma_al) + std::log(std::sqrt(2 * M_PI) * sigma_al);
-  } else {
-    nl_obj = -std::log(0.5 / std::max(std::abs(min_f), 1e-12));
-  }
-  return nl_obj + std::log(p_bg);
 }
 
 EllipsoidModel BuildEllipsoidModel(const std::vector<Eigen::Vector3d>& object_points,
@@ -118,6 +108,13 @@ EllipsoidModel BuildEllipsoidModel(const std::vector<Eigen::Vector3d>& object_po
   m.sigma_al = n > 0 ? std::sqrt(s2 / n) : 0.0;
   m.sigma_al = std::max(m.sigma_al, min_sigma_fraction * std::abs(m.min_f));
   m.valid = m.sigma_al > 0 && m.min_f < 0 && m.max_f > 0;
+  if (m.valid) {
+    // eq. 4.6 (the Gaussian normalised as a density, 1 / (sqrt(2 pi) sigma)) and eq. 4.7.
+    const double ln_p_bg = -std::log(std::max(m.max_f - m.min_f, 1e-12));
+    m.half_inv_var = 0.5 / (m.sigma_al * m.sigma_al);
+    m.outside_offset = std::log(std::sqrt(2 * M_PI) * m.sigma_al) + ln_p_bg;
+    m.inside_value = -std::log(0.5 / std::max(std::abs(m.min_f), 1e-12)) + ln_p_bg;
+  }
   return m;
 }
 

@@ -42,7 +42,15 @@ struct EllipsoidModel {
   double sigma_al = 0.0;
   double min_f = 0.0, max_f = 0.0;  ///< over the scene points
   /// -ln P(F | object) + ln P(F | background): the ellipsoid's share of the unary difference.
-  double NegLogRatio(double f) const;
+  /// Valid after BuildEllipsoidModel (which sets the constants below).
+  double NegLogRatio(double f) const {
+    if (!valid) return 0.0;
+    return f >= 0 ? f * f * half_inv_var + outside_offset : inside_value;
+  }
+  // eq. 4.6 (the Gaussian normalised as a density) against eq. 4.7, precomputed:
+  double half_inv_var = 0.0;    ///< 1 / (2 sigma_al^2)
+  double outside_offset = 0.0;  ///< ln(sqrt(2 pi) sigma_al) + ln P_bg
+  double inside_value = 0.0;    ///< -ln(0.5 / |min F|) + ln P_bg
 };
 
 /// Builds the model: ellipsoid fitted to `object_points`, F evaluated on `scene_points` (which

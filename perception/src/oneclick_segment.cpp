@@ -43,8 +43,11 @@ float SeedDepth(const cv::Mat& depth_m, int u, int v) {
   return z[z.size() / 2];
 }
 
+// The work window and its seeds (4.1) with the features; `texture` = also the texture bank,
+// `sphere_only` = curvature only inside the outer sphere (chapter 4 uses nothing beyond it).
 oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const OneClickOptions& o,
-                                   bool texture, std::vector<std::pair<std::string, double>>* t) {
+                                   bool texture, bool sphere_only,
+                                   std::vector<std::pair<std::string, double>>* t) {
   using oneclick_detail::Window;
   const SegmentParams fp = FeatureParams(o);
   std::string error;
@@ -102,10 +105,8 @@ oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const O
   w.input.camera.cx -= w.rect.x;
   w.input.camera.cy -= w.rect.y;
   w.input.T_base_camera = in.T_base_camera;
-  segment_detail::ComputeBaseFeatures(w.input, fp, &w.features, t);
   w.seed_px = cv::Point(u - w.rect.x, v - w.rect.y);
   w.seed_camera_m = seed_camera;
-  w.points_camera = DepthToPointsCamera(w.features.depth_smoothed_m, w.input.camera);
   const cv::Size ws = w.rect.size();
   w.object_seed = cv::Mat(ws, CV_8U, cv::Scalar(0));
   w.background_seed = cv::Mat(ws, CV_8U, cv::Scalar(0));
@@ -134,9 +135,13 @@ oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const O
     throw std::invalid_argument("segment: seed (" + std::to_string(u) + ", " + std::to_string(v) +
                                 "): no points within the object seed radius");
   }
+  segment_detail::ComputeBaseFeatures(w.input, fp, &w.features, t,
+                                      sphere_only ? cv::Mat(w.outside == 0) : cv::Mat());
+  w.points_camera = DepthToPointsCamera(w.features.depth_smoothed_m, w.input.camera);
   if (texture) {
+    // 4000 samples pin the 72-dimensional covariance of the principal components down.
     segment_detail::ComputeTextureFeature(w.input.image, fp, {}, &w.features, t,
-                                          o.texture_downsample);
+                                          o.texture_downsample, 4000);
   }
   return w;
 }
@@ -150,11 +155,60 @@ struct Ch4Scene {
   int ach = 1;
   int td = 3;
   int texture_offset_px = 3;
-  // Per pixel i and direction 4 + c: raw rho (eq. 4.10) and junction type of the edge, computed
-  // once (they do not depend on the regions); type 255 = both ends hard background (never cut).
+  // The part of the window the cut can change: the bounding box of the pixels that are not hard
+  // background (inside the inner sphere) grown by one pixel, so every n-link of a free pixel is
+  // inside it. Outside it everything is hard background: cutting only this box gives the same
+  // labels as cutting the whole window.
+  cv::Rect active;
+  // Per pixel i of `active` and direction 4 + c: raw rho (eq. 4.10) and junction type of the
+  // edge, computed once (they do not depend on the regions); type 255 = both ends hard
+  // background (never cut).
   std::vector<cv::Vec4f> edge_rho;
   std::vector<std::uint8_t> edge_type;
+  // Ranges of the texture and curvature KDEs over the window (shared by both models).
+  float t_lo[3] = {0, 0, 0}, t_hi[3] = {1, 1, 1};
+  float k_lo = -1, k_hi = 1;
 };
+
+// Hard background of the cut: the background ring and everything beyond the outer sphere.
+cv::Mat NeverObject(const oneclick_detail::Window& w) {
+  return w.background_seed | w.outside;
+}
+
+cv::Rect ActiveBox(const cv::Mat& never) {
+  const cv::Rect b = cv::boundingRect(never == 0);
+  if (b.area() == 0) return cv::Rect(0, 0, std::min(1, never.cols), std::min(1, never.rows));
+  return cv::Rect(b.x - 1, b.y - 1, b.width + 2, b.height + 2) &
+         cv::Rect(0, 0, never.cols, never.rows);
+}
+
+void ComputeRanges(Ch4Scene* s) {
+  const SceneFeatures& f = s->w->features;
+  for (int d = 0; d < s->td; ++d) {
+    s->t_lo[d] = std::numeric_limits<float>::max();
+    s->t_hi[d] = -s->t_lo[d];
+  }
+  float k_lo = std::numeric_limits<float>::max(), k_hi = -k_lo;
+  for (int y = 0; y < f.texture.rows; ++y) {
+    const float* t = f.texture.ptr<float>(y);
+    const float* k = f.curvature.ptr<float>(y);
+    const std::uint8_t* kv = f.curvature_valid.ptr<std::uint8_t>(y);
+    for (int x = 0; x < f.texture.cols; ++x) {
+      for (int d = 0; d < s->td; ++d) {
+        s->t_lo[d] = std::min(s->t_lo[d], t[x * s->td + d]);
+        s->t_hi[d] = std::max(s->t_hi[d], t[x * s->td + d]);
+      }
+      if (kv[x]) {
+        k_lo = std::min(k_lo, k[x]);
+        k_hi = std::max(k_hi, k[x]);
+      }
+    }
+  }
+  if (k_hi > k_lo) {
+    s->k_lo = k_lo;
+    s->k_hi = k_hi;
+  }
+}
 
 // rho of eq. 4.10 between pixels a and b of the window; texture from patches `off` px beyond
 // each pixel along (a -> b) for neighbours (as the chapter-3 pairwise term), directly otherwise.
@@ -202,23 +256,21 @@ int Junction(const Ch4Scene& s, cv::Point a, cv::Point b) {
       Eigen::Vector3d(pb[0], pb[1], pb[2]), Eigen::Vector3d(nb[0], nb[1], nb[2]), 2.7e-3));
 }
 
-void PrecomputeEdges(Ch4Scene* s) {
-  const oneclick_detail::Window& w = *s->w;
-  const cv::Size ws = w.rect.size();
-  const cv::Mat never = w.background_seed | w.outside;
-  s->edge_rho.assign(static_cast<std::size_t>(ws.area()) * 4, cv::Vec4f(0, 0, 0, 0));
-  s->edge_type.assign(static_cast<std::size_t>(ws.area()) * 4, 255);
-  for (int y = 0; y < ws.height; ++y) {
+void PrecomputeEdges(Ch4Scene* s, const cv::Mat& never) {
+  const cv::Rect ab = s->active;
+  s->edge_rho.assign(static_cast<std::size_t>(ab.area()) * 4, cv::Vec4f(0, 0, 0, 0));
+  s->edge_type.assign(static_cast<std::size_t>(ab.area()) * 4, 255);
+  for (int y = ab.y; y < ab.br().y; ++y) {
     const std::uint8_t* n0 = never.ptr<std::uint8_t>(y);
-    for (int x = 0; x < ws.width; ++x) {
+    for (int x = ab.x; x < ab.br().x; ++x) {
       for (int c = 0; c < 4; ++c) {
         const int k = 4 + c;
         const int nx = x + kGridDx[k], ny = y + kGridDy[k];
-        if (nx < 0 || ny < 0 || nx >= ws.width || ny >= ws.height) continue;
+        if (nx < ab.x || ny < ab.y || nx >= ab.br().x || ny >= ab.br().y) continue;
         if (n0[x] && never.at<std::uint8_t>(ny, nx)) continue;
         const cv::Point a(x, y), b(nx, ny);
-        const std::size_t e =
-            static_cast<std::size_t>(y * ws.width + x) * 4 + static_cast<std::size_t>(c);
+        const std::size_t e = static_cast<std::size_t>((y - ab.y) * ab.width + (x - ab.x)) * 4 +
+                              static_cast<std::size_t>(c);
         const Eigen::Vector4d r = Rho(*s, a, b, s->texture_offset_px);
         s->edge_rho[e] = cv::Vec4f(static_cast<float>(r[0]), static_cast<float>(r[1]),
                                    static_cast<float>(r[2]), static_cast<float>(r[3]));
@@ -233,40 +285,19 @@ struct Ch4Models {
   oneclick_detail::EllipsoidModel ellipsoid;
 };
 
-// Unaries (eq. 4.2) from the object region `obj` and background region `bg` (CV_8U).
+// Unaries (eq. 4.2) from the object region `obj` and background region `bg` (CV_8U window),
+// evaluated on the active box (the only pixels the cut can label either way).
 Ch4Models BuildUnaries(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
                        const OneClickOptions& o) {
   const oneclick_detail::Window& w = *s.w;
   const SceneFeatures& f = w.features;
   const cv::Size ws = obj.size();
   // Ranges shared by both models.
-  float a_lo[3] = {0, 0, 0}, a_hi[3] = {256, 256, 256};
-  float t_lo[3], t_hi[3];
-  for (int d = 0; d < s.td; ++d) {
-    t_lo[d] = std::numeric_limits<float>::max();
-    t_hi[d] = -t_lo[d];
-  }
-  float k_lo[1] = {std::numeric_limits<float>::max()}, k_hi[1] = {-k_lo[0]};
-  for (int y = 0; y < ws.height; ++y) {
-    const float* t = f.texture.ptr<float>(y);
-    for (int x = 0; x < ws.width; ++x) {
-      for (int d = 0; d < s.td; ++d) {
-        t_lo[d] = std::min(t_lo[d], t[x * s.td + d]);
-        t_hi[d] = std::max(t_hi[d], t[x * s.td + d]);
-      }
-      if (f.curvature_valid.at<std::uint8_t>(y, x)) {
-        k_lo[0] = std::min(k_lo[0], f.curvature.at<float>(y, x));
-        k_hi[0] = std::max(k_hi[0], f.curvature.at<float>(y, x));
-      }
-    }
-  }
-  if (!(k_hi[0] > k_lo[0])) {
-    k_lo[0] = -1;
-    k_hi[0] = 1;
-  }
+  const float a_lo[3] = {0, 0, 0}, a_hi[3] = {256, 256, 256};
+  const float k_lo[1] = {s.k_lo}, k_hi[1] = {s.k_hi};
   const int ab = std::min(o.kde_bins, 32);
   oneclick_detail::BinnedKde ao(s.ach, ab, a_lo, a_hi), abg(s.ach, ab, a_lo, a_hi);
-  oneclick_detail::BinnedKde to(s.td, ab, t_lo, t_hi), tbg(s.td, ab, t_lo, t_hi);
+  oneclick_detail::BinnedKde to(s.td, ab, s.t_lo, s.t_hi), tbg(s.td, ab, s.t_lo, s.t_hi);
   oneclick_detail::BinnedKde ko(1, 2 * o.kde_bins, k_lo, k_hi), kbg(1, 2 * o.kde_bins, k_lo, k_hi);
   const int n_obj = cv::countNonZero(obj), n_bg = cv::countNonZero(bg);
   const int stride_o = std::max(1, n_obj / o.kde_max_samples);
@@ -278,23 +309,26 @@ Ch4Models BuildUnaries(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
   for (int y = 0; y < ws.height; ++y) {
     const std::uint8_t* mo = obj.ptr<std::uint8_t>(y);
     const std::uint8_t* mb = bg.ptr<std::uint8_t>(y);
+    const float* ay = s.lab.ptr<float>(y);
+    const float* ty = f.texture.ptr<float>(y);
+    const float* ky = f.curvature.ptr<float>(y);
+    const std::uint8_t* kvy = f.curvature_valid.ptr<std::uint8_t>(y);
+    const cv::Vec3f* py = w.points_camera.ptr<cv::Vec3f>(y);
     for (int x = 0; x < ws.width; ++x) {
-      const float* a = s.lab.ptr<float>(y) + x * s.ach;
-      const float* t = f.texture.ptr<float>(y) + x * s.td;
-      const bool kv = f.curvature_valid.at<std::uint8_t>(y, x) != 0;
-      const float* k = f.curvature.ptr<float>(y) + x;
-      const cv::Vec3f p = w.points_camera.at<cv::Vec3f>(y, x);
+      const cv::Vec3f& p = py[x];
       const bool pv = std::isfinite(p[2]);
       if (pv && (is++ % scene_stride) == 0) scene_pts.emplace_back(p[0], p[1], p[2]);
-      if (mo[x] && (io++ % stride_o) == 0) {
-        ao.Add(a);
-        to.Add(t);
-        if (kv) ko.Add(k);
+      if (mo[x]) {
+        if ((io++ % stride_o) != 0) continue;
+        ao.Add(ay + x * s.ach);
+        to.Add(ty + x * s.td);
+        if (kvy[x]) ko.Add(ky + x);
         if (pv) obj_pts.emplace_back(p[0], p[1], p[2]);
-      } else if (mb[x] && (ib++ % stride_b) == 0) {
-        abg.Add(a);
-        tbg.Add(t);
-        if (kv) kbg.Add(k);
+      } else if (mb[x]) {
+        if ((ib++ % stride_b) != 0) continue;
+        abg.Add(ay + x * s.ach);
+        tbg.Add(ty + x * s.td);
+        if (kvy[x]) kbg.Add(ky + x);
       }
     }
   }
@@ -314,30 +348,45 @@ Ch4Models BuildUnaries(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
   Ch4Models m;
   m.ellipsoid = oneclick_detail::BuildEllipsoidModel(obj_pts, scene_pts, o.ellipsoid,
                                                      o.ellipsoid_min_sigma_fraction);
-  m.cost_object = cv::Mat(ws, CV_32F);
-  m.cost_background = cv::Mat(ws, CV_32F);
+  const cv::Rect act = s.active;
+  m.cost_object = cv::Mat(act.size(), CV_32F);
+  m.cost_background = cv::Mat(act.size(), CV_32F);
   const bool use_k = ko.samples() > 0 && kbg.samples() > 0;
   const float max_llr = static_cast<float>(o.max_feature_llr);
   auto clampf = [max_llr](float v) { return std::clamp(v, -max_llr, max_llr); };
-  for (int y = 0; y < ws.height; ++y) {
-    for (int x = 0; x < ws.width; ++x) {
-      const float* a = s.lab.ptr<float>(y) + x * s.ach;
-      const float* t = f.texture.ptr<float>(y) + x * s.td;
+  // The quadric of eq. 4.5 as a symmetric 4x4 form on homogeneous points, with the sign of 4.3.
+  Eigen::Matrix4d Q = Eigen::Matrix4d::Zero();
+  if (m.ellipsoid.valid) {
+    const auto& v = m.ellipsoid.ellipsoid.v;
+    Q << v[0], v[5], v[4], v[6], v[5], v[1], v[3], v[7], v[4], v[3], v[2], v[8], v[6], v[7], v[8],
+        v[9];
+    Q *= m.ellipsoid.sign;
+  }
+  const float ew = static_cast<float>(o.ellipsoid_weight);
+  for (int y = 0; y < act.height; ++y) {
+    const int wy = y + act.y;
+    const float* ay = s.lab.ptr<float>(wy);
+    const float* ty = f.texture.ptr<float>(wy);
+    const float* ky = f.curvature.ptr<float>(wy);
+    const std::uint8_t* kvy = f.curvature_valid.ptr<std::uint8_t>(wy);
+    const cv::Vec3f* py = w.points_camera.ptr<cv::Vec3f>(wy);
+    float* co = m.cost_object.ptr<float>(y);
+    float* cb = m.cost_background.ptr<float>(y);
+    for (int x = 0; x < act.width; ++x) {
+      const int wx = x + act.x;
+      const float* a = ay + wx * s.ach;
+      const float* t = ty + wx * s.td;
       // Each feature contributes its -ln likelihood ratio (object minus background), clamped.
       float d = clampf(ao.NegLog(a) - abg.NegLog(a)) + clampf(to.NegLog(t) - tbg.NegLog(t));
-      if (use_k && f.curvature_valid.at<std::uint8_t>(y, x)) {
-        const float* k = f.curvature.ptr<float>(y) + x;
-        d += clampf(ko.NegLog(k) - kbg.NegLog(k));
-      }
-      const cv::Vec3f p = w.points_camera.at<cv::Vec3f>(y, x);
+      if (use_k && kvy[wx]) d += clampf(ko.NegLog(ky + wx) - kbg.NegLog(ky + wx));
+      const cv::Vec3f& p = py[wx];
       if (m.ellipsoid.valid && std::isfinite(p[2])) {
-        const double F =
-            m.ellipsoid.sign * m.ellipsoid.ellipsoid.Algebraic(Eigen::Vector3d(p[0], p[1], p[2]));
-        d += static_cast<float>(o.ellipsoid_weight) *
-             clampf(static_cast<float>(m.ellipsoid.NegLogRatio(F)));
+        const Eigen::Vector4d ph(p[0], p[1], p[2], 1.0);
+        const double F = ph.dot(Q * ph);
+        d += ew * clampf(static_cast<float>(m.ellipsoid.NegLogRatio(F)));
       }
-      m.cost_object.at<float>(y, x) = std::max(d, 0.0f);
-      m.cost_background.at<float>(y, x) = std::max(-d, 0.0f);
+      co[x] = std::max(d, 0.0f);
+      cb[x] = std::max(-d, 0.0f);
     }
   }
   return m;
@@ -357,25 +406,29 @@ Ch4Metric LearnPairwise(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg
   const cv::Size ws = obj.size();
   const cv::Moments mom = cv::moments(obj, true);
   const cv::Point2d c(mom.m10 / std::max(mom.m00, 1.0), mom.m01 / std::max(mom.m00, 1.0));
-  std::vector<std::pair<cv::Point, int>> sim;  // pixel, direction 4..7
+  // Similar pairs drawn at random (with replacement) from the region's 8-neighbour pairs.
+  std::vector<cv::Point> region;
   for (int y = 0; y < ws.height; ++y) {
     const std::uint8_t* m = obj.ptr<std::uint8_t>(y);
     for (int x = 0; x < ws.width; ++x) {
-      if (!m[x]) continue;
-      for (int k = 4; k < 8; ++k) {
-        const int nx = x + kGridDx[k], ny = y + kGridDy[k];
-        if (nx < 0 || ny < 0 || nx >= ws.width || ny >= ws.height) continue;
-        if (obj.at<std::uint8_t>(ny, nx)) sim.emplace_back(cv::Point(x, y), k);
-      }
+      if (m[x]) region.emplace_back(x, y);
     }
   }
   std::mt19937 rng(seed);
-  std::shuffle(sim.begin(), sim.end(), rng);
   std::vector<DmlTriplet> triplets;
   std::vector<std::array<Eigen::Vector4d, 2>> raw;
   std::uniform_real_distribution<double> ang(0, 2 * M_PI);
-  for (const auto& [p, k] : sim) {
+  std::uniform_int_distribution<std::size_t> pick_px(0, region.empty() ? 0 : region.size() - 1);
+  std::uniform_int_distribution<int> pick_dir(4, 7);
+  const int attempts = region.empty() ? 0 : 8 * o.dml_max_triplets;
+  for (int attempt = 0; attempt < attempts; ++attempt) {
     if (static_cast<int>(triplets.size()) >= o.dml_max_triplets) break;
+    const cv::Point p = region[pick_px(rng)];
+    const int k = pick_dir(rng);
+    const int nx = p.x + kGridDx[k], ny = p.y + kGridDy[k];
+    if (nx < 0 || ny < 0 || nx >= ws.width || ny >= ws.height || !obj.at<std::uint8_t>(ny, nx)) {
+      continue;
+    }
     const cv::Point q(p.x + kGridDx[k], p.y + kGridDy[k]);
     cv::Point2d d(p.x - c.x, p.y - c.y);
     double len = std::hypot(d.x, d.y);
@@ -388,8 +441,8 @@ Ch4Metric LearnPairwise(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg
     cv::Point l(-1, -1);
     int extra = -1;
     for (double t = 1; t < ws.width + ws.height; t += 1.0) {
-      const cv::Point r(static_cast<int>(std::lround(p.x + d.x * t)),
-                        static_cast<int>(std::lround(p.y + d.y * t)));
+      const cv::Point r(static_cast<int>(std::floor(p.x + d.x * t + 0.5)),
+                        static_cast<int>(std::floor(p.y + d.y * t + 0.5)));
       if (r.x < 0 || r.y < 0 || r.x >= ws.width || r.y >= ws.height) break;
       if (extra < 0 && bg.at<std::uint8_t>(r) &&
           std::isfinite(s.w->points_camera.at<cv::Vec3f>(r)[2])) {
@@ -426,18 +479,27 @@ struct Ch4Cut {
   double energy = 0;
 };
 
+// |q_i - q_j| of the n-links in directions 4..7 of maxflow_grid.hpp.
+constexpr float kEdgeLengthPx[4] = {1.0f, 1.41421356f, 1.0f, 1.41421356f};
+
+// One cut on the active box (eq. 4.1 with the pairwise term of eq. 4.4 and the learned metric),
+// built straight into `graph` (reused across iterations); the mask comes back window-sized. The
+// energy is the max-flow value plus the unaries' common part min(cost_object, cost_background)
+// of the free pixels (the hard constraints are never violated: their t-links exceed every
+// pixel's n-link sum).
 Ch4Cut CutCh4(const Ch4Scene& s, const Ch4Models& models, const Ch4Metric& metric,
-              const cv::Mat& hard_object, const OneClickOptions& o, GridMaxFlow<float>* solver) {
+              const cv::Mat& never, const cv::Mat& hard_object, const OneClickOptions& o,
+              GridGraph8<float>* graph, GridMaxFlow<float>* solver) {
   const oneclick_detail::Window& w = *s.w;
-  const cv::Size ws = w.rect.size();
-  ObjectProblem p;
-  p.roi = cv::Rect(0, 0, ws.width, ws.height);
-  p.cost_object = models.cost_object;
-  p.cost_background = models.cost_background;
-  p.hard = cv::Mat(ws, CV_8U, cv::Scalar(0));
-  p.hard.setTo(2, w.background_seed | w.outside);
-  if (!hard_object.empty()) p.hard.setTo(1, hard_object);
-  p.distance = cv::Mat(ws, CV_32FC4, cv::Scalar::all(0));
+  const cv::Rect act = s.active;
+  const int W = act.width, H = act.height;
+  const auto n = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
+  GridGraph8<float>& g = *graph;
+  g.width = W;
+  g.height = H;
+  g.source_cap.assign(n, 0.0f);
+  g.sink_cap.assign(n, 0.0f);
+  g.arc_cap.assign(8 * n, 0.0f);
   std::array<Eigen::Matrix4f, 3> L;
   for (int a = 0; a < 3; ++a) {
     // Scale folded into the matrix: (S rho)' L (S rho) = rho' (S L S) rho.
@@ -446,22 +508,55 @@ Ch4Cut CutCh4(const Ch4Scene& s, const Ch4Models& models, const Ch4Metric& metri
                                metric.scale.asDiagonal();
     L[static_cast<std::size_t>(a)] = sl.cast<float>();
   }
-  for (int y = 0; y < ws.height; ++y) {
-    cv::Vec4f* out = p.distance.ptr<cv::Vec4f>(y);
-    for (int x = 0; x < ws.width; ++x) {
+  const float inv_nu = static_cast<float>(1.0 / o.nu), inv_t = static_cast<float>(1.0 / o.T);
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const int i = y * W + x;
       for (int c = 0; c < 4; ++c) {
-        const std::size_t e =
-            static_cast<std::size_t>(y * ws.width + x) * 4 + static_cast<std::size_t>(c);
+        const std::size_t e = static_cast<std::size_t>(i) * 4 + static_cast<std::size_t>(c);
         const std::uint8_t t = s.edge_type[e];
-        if (t == 255) continue;
+        if (t == 255) continue;  // both ends hard background (or off the box): never cut
         const Eigen::Map<const Eigen::Vector4f> r(&s.edge_rho[e][0]);
-        out[x][c] = r.dot(L[t] * r);  // dist^2 of eq. 4.4 (eq. 4.9 squared)
+        const float d2 = r.dot(L[t] * r);  // dist^2 of eq. 4.4 (eq. 4.9 squared)
+        g.AddSymmetric(i, 4 + c, std::exp(-d2 * inv_nu) / kEdgeLengthPx[c] * inv_t);
+      }
+    }
+  }
+  float kmax = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* a = &g.arc_cap[i * 8];
+    kmax = std::max(kmax, a[0] + a[1] + a[2] + a[3] + a[4] + a[5] + a[6] + a[7]);
+  }
+  const float K = 1.0f + kmax;
+  double common = 0;
+  for (int y = 0; y < H; ++y) {
+    const std::uint8_t* nv = never.ptr<std::uint8_t>(y + act.y) + act.x;
+    const std::uint8_t* ho =
+        hard_object.empty() ? nullptr : hard_object.ptr<std::uint8_t>(y + act.y) + act.x;
+    const float* co = models.cost_object.ptr<float>(y);
+    const float* cb = models.cost_background.ptr<float>(y);
+    for (int x = 0; x < W; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y * W + x);
+      if (ho && ho[x]) {
+        g.source_cap[i] = K;
+      } else if (nv[x]) {
+        g.sink_cap[i] = K;
+      } else {
+        const float m = std::min(co[x], cb[x]);
+        g.source_cap[i] = cb[x] - m;  // paid when the pixel ends on the background side
+        g.sink_cap[i] = co[x] - m;    // paid when it ends on the object side
+        common += m;
       }
     }
   }
   Ch4Cut cut;
-  cut.mask = CutObject(p, o.T, o.nu, solver);
-  cut.energy = p.Energy(cut.mask, o.T, o.nu);
+  cut.energy = solver->Solve(g) + common;
+  const auto& side = solver->SourceSide();
+  cut.mask = cv::Mat(w.rect.size(), CV_8U, cv::Scalar(0));
+  for (int y = 0; y < H; ++y) {
+    std::uint8_t* m = cut.mask.ptr<std::uint8_t>(y + act.y) + act.x;
+    for (int x = 0; x < W; ++x) m[x] = side[static_cast<std::size_t>(y * W + x)] ? 255 : 0;
+  }
   return cut;
 }
 
@@ -470,20 +565,30 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   auto t0 = Clock::now();
   Ch4Scene s;
   s.w = &w;
-  s.normals = HoughNormals(w.points_camera, o.normals, 255 - w.outside);
+  const cv::Mat never = NeverObject(w);
+  s.active = ActiveBox(never);
+  {
+    // Normals where an edge can be cut (the free pixels and their neighbours) and a few pixels
+    // beyond, where the metric's dissimilar points lie (just past the region's edge).
+    cv::Mat need;
+    cv::dilate(never == 0, need, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(11, 11)));
+    s.normals = HoughNormals(w.points_camera, o.normals, need);
+  }
   r.timings_s.emplace_back("hough_normals", Since(t0));
   w.features.appearance.convertTo(s.lab, CV_32F);
   s.ach = w.features.appearance.channels();
   s.td = w.features.texture.channels();
   s.texture_offset_px = o.ch3.texture_offset_px;
   t0 = Clock::now();
-  PrecomputeEdges(&s);
+  ComputeRanges(&s);
+  PrecomputeEdges(&s, never);
   r.timings_s.emplace_back("edge_features", Since(t0));
   cv::Mat obj = w.object_seed.clone();
   cv::Mat bg = w.background_seed.clone();
   cv::Mat hard_object;  // set once a collapse was recovered
-  const cv::Mat bg_far = w.background_seed | w.outside;
+  const cv::Mat& bg_far = never;
   GridMaxFlow<float> solver;
+  GridGraph8<float> graph;
   const std::array<Eigen::Matrix4d, 3>* init = nullptr;
   std::array<Eigen::Matrix4d, 3> last_metrics{};
   double t_models = 0, t_dml = 0, t_cut = 0;
@@ -495,15 +600,16 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     OneClickIteration h;
     h.iteration = it;
     // Background model from the background region near the object (the ring at first).
+    auto t1 = Clock::now();
     cv::Mat bg_model = bg;
     if (it > 1 && o.background_window_px > 0) {
-      cv::Mat near;
-      const int k = 2 * o.background_window_px + 1;
-      cv::dilate(obj, near, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
-      bg_model = bg & near;
+      // Within background_window_px of the region (a disk dilation in O(n): the 5x5 chamfer
+      // distance, within 2 % of Euclidean).
+      cv::Mat dist;
+      cv::distanceTransform(obj == 0, dist, cv::DIST_L2, cv::DIST_MASK_5);
+      bg_model = bg & (dist <= o.background_window_px);
       if (cv::countNonZero(bg_model) < 50) bg_model = bg;
     }
-    auto t1 = Clock::now();
     const Ch4Models models = BuildUnaries(s, obj, bg_model, o);
     t_models += Since(t1);
     t1 = Clock::now();
@@ -521,7 +627,7 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     h.dml_violations = metric.dml.violations;
     h.dml_loss = metric.dml.objective;
     t1 = Clock::now();
-    Ch4Cut cut = CutCh4(s, models, metric, hard_object, o, &solver);
+    Ch4Cut cut = CutCh4(s, models, metric, never, hard_object, o, &graph, &solver);
     cv::Mat mask = oneclick_detail::KeepAnchoredComponents(cut.mask, w.object_seed);
     // Collapse (figure 4.11): the cut dropped the object seed. Recover by re-cutting with the
     // object seed as a hard constraint (kept for the remaining iterations).
@@ -530,12 +636,13 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
       r.collapse_detected = true;
       h.event = "collapse";
       hard_object = w.object_seed;
-      cut = CutCh4(s, models, metric, hard_object, o, &solver);
+      cut = CutCh4(s, models, metric, never, hard_object, o, &graph, &solver);
       mask = oneclick_detail::KeepAnchoredComponents(cut.mask, w.object_seed);
       h.event += cv::countNonZero(mask) > 0 ? ", recovered (object seed hard)" : ", not recovered";
     }
     t_cut += Since(t1);
-    r.unary_llr = models.cost_object - models.cost_background;
+    r.unary_llr = cv::Mat(w.rect.size(), CV_32F, cv::Scalar(0));
+    r.unary_llr(s.active) += models.cost_object - models.cost_background;
     h.energy = cut.energy;
     h.object_px = cv::countNonZero(mask);
     h.changed_px = cv::countNonZero(mask != obj);
@@ -755,8 +862,8 @@ OneClickResult SegmentAtPixel(const SegmentInput& in, int u, int v, const OneCli
   OneClickResult r;
   r.method = o.method;
   r.seed_px = cv::Point(u, v);
-  const oneclick_detail::Window w =
-      MakeWindow(in, u, v, o, o.method != OneClickMethod::kBk2010, &r.timings_s);
+  const oneclick_detail::Window w = MakeWindow(in, u, v, o, o.method != OneClickMethod::kBk2010,
+                                               o.method == OneClickMethod::kChapter4, &r.timings_s);
   r.window = w.rect;
   r.seed_point_base_m = in.T_base_camera * w.seed_camera_m;
   switch (o.method) {

@@ -1,5 +1,7 @@
 #include "armeye/perception/segment_oneclick.hpp"
 
+#include <array>
+#include <cmath>
 #include <limits>
 #include <random>
 
@@ -7,6 +9,8 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
+
+#include "oneclick_models.hpp"
 
 namespace armeye {
 namespace {
@@ -121,6 +125,34 @@ TEST(SegmentAtPixel, RejectsSeedsOutsideTheImageOrWithoutDepth) {
   }
   o.background_outer_m = 0.05;  // inside the inner sphere
   EXPECT_THROW(SegmentAtPixel(s.in, 120, 85, o), std::invalid_argument);
+}
+
+TEST(BinnedKde, SmoothsEveryDimensionWithTheGaussianKernel) {
+  const float lo[3] = {0, 0, 0}, hi[3] = {16, 16, 16};
+  oneclick_detail::BinnedKde kde(3, 16, lo, hi);
+  const float at[3] = {8.5f, 8.5f, 8.5f};
+  for (int i = 0; i < 1000; ++i) kde.Add(at);
+  kde.Finish(1.0);
+  double ksum = 0;
+  for (int i = -3; i <= 3; ++i) ksum += std::exp(-0.5 * i * i);
+  // -ln(p / uniform), p = 0.99 * separable kernel / its sum + 0.01 * uniform (4096 bins).
+  auto expected = [&](int dx, int dy, int dz) {
+    const double k = std::abs(dx) > 3 || std::abs(dy) > 3 || std::abs(dz) > 3
+                         ? 0.0
+                         : std::exp(-0.5 * (dx * dx + dy * dy + dz * dz)) / std::pow(ksum, 3);
+    return -std::log((0.99 * k + 0.01 / 4096.0) * 4096.0);
+  };
+  auto neg_log = [&](int bx, int by, int bz) {
+    const float x[3] = {bx + 0.5f, by + 0.5f, bz + 0.5f};
+    return static_cast<double>(kde.NegLog(x));
+  };
+  for (const auto& d : std::vector<std::array<int, 3>>{
+           {0, 0, 0}, {1, 0, 0}, {-1, 0, 0}, {0, 2, 0}, {0, 0, -3}, {1, -1, 2}, {5, 0, 0}}) {
+    EXPECT_NEAR(neg_log(8 + d[0], 8 + d[1], 8 + d[2]), expected(d[0], d[1], d[2]), 1e-4)
+        << d[0] << " " << d[1] << " " << d[2];
+  }
+  const float outside[3] = {-5, 30, 8.5f};  // clamped to the edge bins (0, 15, 8)
+  EXPECT_NEAR(kde.NegLog(outside), expected(-8, 7, 0), 1e-4);
 }
 
 TEST(OneClickMethod, NamesRoundTrip) {

@@ -56,16 +56,20 @@ namespace armeye::segment_detail {
 /// The seed-independent features of SceneFeatures (appearance, median-filtered depth, curvature
 /// and least-squares normals, depth gradient, points in the base frame); validates the input and
 /// the parameters (std::invalid_argument). Appends stage timings when `timings` is non-null.
+/// `curvature_mask` (CV_8U, image size; empty = all): the pixels whose curvature and normal are
+/// computed (ComputeCurvature's mask).
 void ComputeBaseFeatures(const SegmentInput& input, const SegmentParams& params, SceneFeatures* f,
-                         std::vector<std::pair<std::string, double>>* timings);
+                         std::vector<std::pair<std::string, double>>* timings,
+                         const cv::Mat& curvature_mask = {});
 
 /// SceneFeatures::texture: the bank on a grid `downsample` times coarser than the image (2 = half
 /// resolution) projected on the leading principal components of the pixels where sample_mask
-/// (CV_8U, image size; empty = all) is non-zero, then resized to the image.
+/// (CV_8U, image size; empty = all) is non-zero (at most `pca_samples` of them, evenly strided),
+/// then resized to the image.
 void ComputeTextureFeature(const cv::Mat& image, const SegmentParams& params,
                            const cv::Mat& sample_mask, SceneFeatures* f,
-                           std::vector<std::pair<std::string, double>>* timings,
-                           int downsample = 2);
+                           std::vector<std::pair<std::string, double>>* timings, int downsample = 2,
+                           int pca_samples = 20000);
 
 /// PCA box of points (extents from the 1st to the 99th percentile along each axis).
 OrientedBox PcaBox(const std::vector<Eigen::Vector3d>& points);

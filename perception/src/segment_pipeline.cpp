@@ -137,7 +137,8 @@ std::vector<std::pair<std::string, double>> SegmentParamsToKeyValues(const Segme
 namespace segment_detail {
 
 void ComputeBaseFeatures(const SegmentInput& in, const SegmentParams& params, SceneFeatures* f,
-                         std::vector<std::pair<std::string, double>>* timings) {
+                         std::vector<std::pair<std::string, double>>* timings,
+                         const cv::Mat& curvature_mask) {
   std::string error;
   if (!params.IsValid(&error)) throw std::invalid_argument(error);
   if (!in.camera.IsValid(&error)) throw std::invalid_argument("segment: camera: " + error);
@@ -163,8 +164,8 @@ void ComputeBaseFeatures(const SegmentInput& in, const SegmentParams& params, Sc
   f->appearance = ComputeAppearance(in.image, params.features);
   if (timings) timings->emplace_back("appearance", Since(t0));
   t0 = Clock::now();
-  f->curvature =
-      ComputeCurvature(depth_geo, in.camera, params.features, &f->curvature_valid, &f->normals);
+  f->curvature = ComputeCurvature(depth_geo, in.camera, params.features, &f->curvature_valid,
+                                  &f->normals, curvature_mask);
   if (timings) timings->emplace_back("curvature", Since(t0));
   t0 = Clock::now();
   f->depth_gradient = DepthGradientMagnitude(depth_geo, 1.0f);
@@ -174,7 +175,8 @@ void ComputeBaseFeatures(const SegmentInput& in, const SegmentParams& params, Sc
 
 void ComputeTextureFeature(const cv::Mat& image, const SegmentParams& params,
                            const cv::Mat& sample_mask, SceneFeatures* f,
-                           std::vector<std::pair<std::string, double>>* timings, int downsample) {
+                           std::vector<std::pair<std::string, double>>* timings, int downsample,
+                           int pca_samples) {
   const auto t0 = Clock::now();
   // Texture on a half-resolution grid (the responses are smoothed far beyond a pixel anyway),
   // projected on the leading components of the samples, then brought to full size.
@@ -189,7 +191,7 @@ void ComputeTextureFeature(const cv::Mat& image, const SegmentParams& params,
     cv::resize(sample_mask, mask_half, half, 0, 0, cv::INTER_NEAREST);
   }
   if (cv::countNonZero(mask_half) < params.texture_dims + 1) mask_half.setTo(255);
-  const cv::Mat tex_half = ProjectTexture(bank, mask_half, params.texture_dims);
+  const cv::Mat tex_half = ProjectTexture(bank, mask_half, params.texture_dims, pca_samples);
   cv::resize(tex_half, f->texture, size, 0, 0, cv::INTER_LINEAR);
   if (timings) timings->emplace_back("texture", Since(t0));
 }

@@ -64,10 +64,12 @@ cv::Mat ProjectTexture(const std::vector<cv::Mat>& bank, const cv::Mat& sample_m
 /// each pixel's (2r+1)^2 window of valid points via integral images, kappa = l1 / (l1+l2+l3),
 /// normal = e1 turned toward the camera, sign = sign((p_i - centroid) . n). Unknown depth or too
 /// few valid neighbours -> 0 and valid_mask 0. Also returns the unit normals (CV_32FC3, camera
-/// frame) when `normals` is non-null.
+/// frame) when `normals` is non-null. With a `mask` (CV_8U of the depth's size) only its
+/// non-zero pixels are computed (the neighbourhoods still use every valid point); the others are
+/// 0 / invalid, as unknown depth.
 cv::Mat ComputeCurvature(const cv::Mat& depth_m, const PinholeCamera& camera,
                          const FeatureOptions& options, cv::Mat* valid_mask = nullptr,
-                         cv::Mat* normals = nullptr);
+                         cv::Mat* normals = nullptr, const cv::Mat& mask = {});
 
 /// Magnitude of the depth gradient (Sobel, metres per pixel, divided by the depth so the same
 /// step counts the same near and far); 0 where the 3x3 window has unknown depth, and unknown

@@ -22,7 +22,9 @@ namespace armeye {
 
 struct HoughNormalOptions {
   int half_window_px = 3;  ///< neighbourhood (2r+1)^2 the triangles are drawn from
-  int triangles = 16;      ///< random triangles per pixel
+  /// Random triangles per pixel at most: drawing stops as soon as the remaining triangles could
+  /// not change the winning bin (Boulch and Marlet's confidence stop, in its exact form).
+  int triangles = 16;
   /// Side of the square vote grid over the Lambert azimuthal equal-area projection of the
   /// sphere (pole = toward the camera), so every bin covers about the same solid angle.
   int bins = 16;
@@ -30,7 +32,9 @@ struct HoughNormalOptions {
   /// Triangles whose shortest edge is under this share of the window's extent are dropped
   /// (degenerate).
   double min_edge_fraction = 0.15;
-  std::uint32_t seed = 12345;  ///< random generator seed (results are deterministic)
+  /// Random generator seed. Each pixel draws from its own stream of (seed, x, y), so results are
+  /// deterministic and a pixel's normal does not depend on the mask.
+  std::uint32_t seed = 12345;
 
   bool IsValid(std::string* error) const;
 };
