@@ -34,8 +34,50 @@ struct SuiteOptions {
   std::string split = "all";
   std::string params;
   std::string only;
+  std::vector<std::string> ch4_set;  // name=value overrides of OneClickOptions
   bool json = false;
 };
+
+// --ch4-set name=value: the chapter-4 parameters one tunes on the training split.
+void ApplyOneClickSetting(const std::string& kv, OneClickOptions* o) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos) {
+    throw std::runtime_error("eval segment-suite: --ch4-set '" + kv + "': expected name=value");
+  }
+  const std::string name = kv.substr(0, eq);
+  double v = 0;
+  try {
+    std::size_t used = 0;
+    v = std::stod(kv.substr(eq + 1), &used);
+    if (used != kv.size() - eq - 1) throw std::invalid_argument("trailing characters");
+  } catch (const std::exception&) {
+    throw std::runtime_error("eval segment-suite: --ch4-set '" + kv + "': value is not a number");
+  }
+  if (name == "T") {
+    o->T = v;
+  } else if (name == "nu") {
+    o->nu = v;
+  } else if (name == "k_max") {
+    o->ellipsoid.k_max = v;
+  } else if (name == "ellipsoid_weight") {
+    o->ellipsoid_weight = v;
+  } else if (name == "ellipsoid_min_sigma_fraction") {
+    o->ellipsoid_min_sigma_fraction = v;
+  } else if (name == "background_window_px") {
+    o->background_window_px = static_cast<int>(v);
+  } else if (name == "max_iterations") {
+    o->max_iterations = static_cast<int>(v);
+  } else if (name == "background_inner_m") {
+    o->background_inner_m = v;
+  } else if (name == "object_seed_radius_m") {
+    o->object_seed_radius_m = v;
+  } else {
+    throw std::runtime_error("eval segment-suite: --ch4-set: unknown parameter '" + name +
+                             "' (T, nu, k_max, ellipsoid_weight, ellipsoid_min_sigma_fraction, "
+                             "background_window_px, max_iterations, background_inner_m, "
+                             "object_seed_radius_m)");
+  }
+}
 
 struct Series {
   std::vector<double> v;
@@ -162,6 +204,9 @@ int RunSuite(const SuiteOptions& opt) {
         OneClickOptions oc;
         oc.method = methods[mi];
         oc.ch3 = ch3;
+        for (const std::string& kv : opt.ch4_set) ApplyOneClickSetting(kv, &oc);
+        std::string bad;
+        if (!oc.IsValid(&bad)) throw std::runtime_error("eval segment-suite: --ch4-set: " + bad);
         OneClickResult r;
         std::string error;
         try {
@@ -305,6 +350,8 @@ void SetupEvalSegmentSuite(CLI::App& app, Run& run) {
       ->check(CLI::IsMember({"all", "train", "test"}));
   app.add_option("--params", opt->params, "params.yaml of the chapter-3 energy");
   app.add_option("--only", opt->only, "Only the scans with these folder names (comma list)");
+  app.add_option("--ch4-set", opt->ch4_set,
+                 "name=value: override a chapter-4 parameter (repeatable; tune on --split train)");
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(
       "Every object is segmented once per method from one click at its innermost pixel; an empty "

@@ -181,6 +181,7 @@ nlohmann::json OneClickJson(const OneClickResult& r) {
   nlohmann::json j = {
       {"method", OneClickMethodName(r.method)},
       {"seed_px", {r.seed_px.x, r.seed_px.y}},
+      {"seed_depth_px", {r.seed_depth_px.x, r.seed_depth_px.y}},
       {"seed_point_base_m",
        {r.seed_point_base_m.x(), r.seed_point_base_m.y(), r.seed_point_base_m.z()}},
       {"window_px", {r.window.x, r.window.y, r.window.width, r.window.height}},

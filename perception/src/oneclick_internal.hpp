@@ -18,7 +18,9 @@ struct Window {
   SegmentInput input;      ///< the crop (camera with the principal point shifted)
   SceneFeatures features;  ///< chapter-3 features of the crop (segment_detail::Compute*)
   cv::Mat points_camera;   ///< CV_32FC3 crop, camera frame, from the median-filtered depth
-  cv::Point seed_px;       ///< in the crop
+  cv::Point clicked_px;    ///< the click, in the image
+  cv::Point depth_px;      ///< the pixel whose depth seeds (the click unless it had none), image
+  cv::Point seed_px;       ///< depth_px in the crop
   Eigen::Vector3d seed_camera_m = Eigen::Vector3d::Zero();
   cv::Mat object_seed;      ///< CV_8U crop: 255 = within object_seed_radius_m (seed's component)
   cv::Mat background_seed;  ///< CV_8U crop: 255 = the ring between the two spheres

@@ -17,13 +17,19 @@ class BinnedKde {
  public:
   BinnedKde(int dims, int bins, const float* lo, const float* hi);
   void Add(const float* x);
+  /// The bin of x (row-major over the dimensions; the same for every model of these ranges).
+  std::size_t Index(const float* x) const;
+  void AddBin(std::size_t bin) {
+    counts_[bin] += 1.0;
+    n_ += 1.0;
+  }
   /// After the last Add: smoothing, normalisation, -ln.
   void Finish(double sigma_bins);
   float NegLog(const float* x) const { return neg_log_[Index(x)]; }
+  float NegLogBin(std::size_t bin) const { return neg_log_[bin]; }
   int samples() const { return static_cast<int>(n_); }
 
  private:
-  std::size_t Index(const float* x) const;
   int dims_, bins_;
   float lo_[3] = {0, 0, 0}, scale_[3] = {1, 1, 1};
   double n_ = 0;

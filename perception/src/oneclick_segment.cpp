@@ -61,12 +61,37 @@ oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const O
                                 ") is outside the " + std::to_string(size.width) + "x" +
                                 std::to_string(size.height) + " image");
   }
-  const float z = SeedDepth(in.depth_m, u, v);
-  if (!IsValidDepth(z)) {
-    throw std::invalid_argument("segment: seed (" + std::to_string(u) + ", " + std::to_string(v) +
-                                ") has no valid depth within 2 px");
-  }
+  float z = SeedDepth(in.depth_m, u, v);
   Window w;
+  w.clicked_px = cv::Point(u, v);
+  if (!IsValidDepth(z)) {
+    // A hole in the depth under the click: the nearest pixel with depth, within seed_search_px
+    // (it becomes the seed; the result reports it).
+    double best = std::numeric_limits<double>::infinity();
+    const int rs = o.seed_search_px;
+    for (int y = std::max(0, v - rs); y <= std::min(size.height - 1, v + rs); ++y) {
+      const float* d = in.depth_m.ptr<float>(y);
+      for (int x = std::max(0, u - rs); x <= std::min(size.width - 1, u + rs); ++x) {
+        const double r2 =
+            static_cast<double>(x - u) * (x - u) + static_cast<double>(y - v) * (y - v);
+        if (IsValidDepth(d[x]) && r2 <= static_cast<double>(rs) * rs && r2 < best) {
+          best = r2;
+          w.depth_px = cv::Point(x, y);
+        }
+      }
+    }
+    if (std::isfinite(best)) {
+      u = w.depth_px.x;
+      v = w.depth_px.y;
+      z = SeedDepth(in.depth_m, u, v);
+    }
+  }
+  if (!IsValidDepth(z)) {
+    throw std::invalid_argument("segment: seed (" + std::to_string(w.clicked_px.x) + ", " +
+                                std::to_string(w.clicked_px.y) + ") has no valid depth within " +
+                                std::to_string(std::max(2, o.seed_search_px)) + " px");
+  }
+  w.depth_px = cv::Point(u, v);
   const Eigen::Vector3d seed_camera = in.camera.Unproject(Eigen::Vector2d(u, v), z);
   // The window: the image of the outer sphere, shrunk to the pixels whose points lie inside it
   // (everything else is background anyway), plus a margin.
@@ -168,6 +193,10 @@ struct Ch4Scene {
   // Ranges of the texture and curvature KDEs over the window (shared by both models).
   float t_lo[3] = {0, 0, 0}, t_hi[3] = {1, 1, 1};
   float k_lo = -1, k_hi = 1;
+  // Per window pixel: its bin in the appearance, texture and curvature KDE grids (fixed ranges,
+  // so computed once); curvature -1 where unknown.
+  int kde_bins = 32;
+  std::vector<std::int32_t> bin_a, bin_t, bin_k;
 };
 
 // Hard background of the cut: the background ring and everything beyond the outer sphere.
@@ -207,6 +236,41 @@ void ComputeRanges(Ch4Scene* s) {
   if (k_hi > k_lo) {
     s->k_lo = k_lo;
     s->k_hi = k_hi;
+  }
+}
+
+// The KDE grids of BuildUnaries (ranges shared by the object and background models).
+oneclick_detail::BinnedKde AppearanceKde(const Ch4Scene& s) {
+  const float lo[3] = {0, 0, 0}, hi[3] = {256, 256, 256};
+  return oneclick_detail::BinnedKde(s.ach, std::min(s.kde_bins, 32), lo, hi);
+}
+oneclick_detail::BinnedKde TextureKde(const Ch4Scene& s) {
+  return oneclick_detail::BinnedKde(s.td, std::min(s.kde_bins, 32), s.t_lo, s.t_hi);
+}
+oneclick_detail::BinnedKde CurvatureKde(const Ch4Scene& s) {
+  const float lo[1] = {s.k_lo}, hi[1] = {s.k_hi};
+  return oneclick_detail::BinnedKde(1, 2 * s.kde_bins, lo, hi);
+}
+
+void ComputeBins(Ch4Scene* s) {
+  const SceneFeatures& f = s->w->features;
+  const auto ka = AppearanceKde(*s), kt = TextureKde(*s), kk = CurvatureKde(*s);
+  const auto n =
+      static_cast<std::size_t>(f.texture.rows) * static_cast<std::size_t>(f.texture.cols);
+  s->bin_a.resize(n);
+  s->bin_t.resize(n);
+  s->bin_k.resize(n);
+  std::size_t i = 0;
+  for (int y = 0; y < f.texture.rows; ++y) {
+    const float* a = s->lab.ptr<float>(y);
+    const float* t = f.texture.ptr<float>(y);
+    const float* k = f.curvature.ptr<float>(y);
+    const std::uint8_t* kv = f.curvature_valid.ptr<std::uint8_t>(y);
+    for (int x = 0; x < f.texture.cols; ++x, ++i) {
+      s->bin_a[i] = static_cast<std::int32_t>(ka.Index(a + x * s->ach));
+      s->bin_t[i] = static_cast<std::int32_t>(kt.Index(t + x * s->td));
+      s->bin_k[i] = kv[x] ? static_cast<std::int32_t>(kk.Index(k + x)) : -1;
+    }
   }
 }
 
@@ -290,15 +354,11 @@ struct Ch4Models {
 Ch4Models BuildUnaries(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
                        const OneClickOptions& o) {
   const oneclick_detail::Window& w = *s.w;
-  const SceneFeatures& f = w.features;
   const cv::Size ws = obj.size();
-  // Ranges shared by both models.
-  const float a_lo[3] = {0, 0, 0}, a_hi[3] = {256, 256, 256};
-  const float k_lo[1] = {s.k_lo}, k_hi[1] = {s.k_hi};
-  const int ab = std::min(o.kde_bins, 32);
-  oneclick_detail::BinnedKde ao(s.ach, ab, a_lo, a_hi), abg(s.ach, ab, a_lo, a_hi);
-  oneclick_detail::BinnedKde to(s.td, ab, s.t_lo, s.t_hi), tbg(s.td, ab, s.t_lo, s.t_hi);
-  oneclick_detail::BinnedKde ko(1, 2 * o.kde_bins, k_lo, k_hi), kbg(1, 2 * o.kde_bins, k_lo, k_hi);
+  // Object and background models on the same grids (ComputeBins).
+  oneclick_detail::BinnedKde ao = AppearanceKde(s), abg = AppearanceKde(s);
+  oneclick_detail::BinnedKde to = TextureKde(s), tbg = TextureKde(s);
+  oneclick_detail::BinnedKde ko = CurvatureKde(s), kbg = CurvatureKde(s);
   const int n_obj = cv::countNonZero(obj), n_bg = cv::countNonZero(bg);
   const int stride_o = std::max(1, n_obj / o.kde_max_samples);
   const int stride_b = std::max(1, n_bg / o.kde_max_samples);
@@ -309,26 +369,24 @@ Ch4Models BuildUnaries(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
   for (int y = 0; y < ws.height; ++y) {
     const std::uint8_t* mo = obj.ptr<std::uint8_t>(y);
     const std::uint8_t* mb = bg.ptr<std::uint8_t>(y);
-    const float* ay = s.lab.ptr<float>(y);
-    const float* ty = f.texture.ptr<float>(y);
-    const float* ky = f.curvature.ptr<float>(y);
-    const std::uint8_t* kvy = f.curvature_valid.ptr<std::uint8_t>(y);
     const cv::Vec3f* py = w.points_camera.ptr<cv::Vec3f>(y);
+    const std::size_t row = static_cast<std::size_t>(y) * static_cast<std::size_t>(ws.width);
     for (int x = 0; x < ws.width; ++x) {
       const cv::Vec3f& p = py[x];
       const bool pv = std::isfinite(p[2]);
       if (pv && (is++ % scene_stride) == 0) scene_pts.emplace_back(p[0], p[1], p[2]);
+      const std::size_t i = row + static_cast<std::size_t>(x);
       if (mo[x]) {
         if ((io++ % stride_o) != 0) continue;
-        ao.Add(ay + x * s.ach);
-        to.Add(ty + x * s.td);
-        if (kvy[x]) ko.Add(ky + x);
+        ao.AddBin(static_cast<std::size_t>(s.bin_a[i]));
+        to.AddBin(static_cast<std::size_t>(s.bin_t[i]));
+        if (s.bin_k[i] >= 0) ko.AddBin(static_cast<std::size_t>(s.bin_k[i]));
         if (pv) obj_pts.emplace_back(p[0], p[1], p[2]);
       } else if (mb[x]) {
         if ((ib++ % stride_b) != 0) continue;
-        abg.Add(ay + x * s.ach);
-        tbg.Add(ty + x * s.td);
-        if (kvy[x]) kbg.Add(ky + x);
+        abg.AddBin(static_cast<std::size_t>(s.bin_a[i]));
+        tbg.AddBin(static_cast<std::size_t>(s.bin_t[i]));
+        if (s.bin_k[i] >= 0) kbg.AddBin(static_cast<std::size_t>(s.bin_k[i]));
       }
     }
   }
@@ -365,20 +423,22 @@ Ch4Models BuildUnaries(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
   const float ew = static_cast<float>(o.ellipsoid_weight);
   for (int y = 0; y < act.height; ++y) {
     const int wy = y + act.y;
-    const float* ay = s.lab.ptr<float>(wy);
-    const float* ty = f.texture.ptr<float>(wy);
-    const float* ky = f.curvature.ptr<float>(wy);
-    const std::uint8_t* kvy = f.curvature_valid.ptr<std::uint8_t>(wy);
     const cv::Vec3f* py = w.points_camera.ptr<cv::Vec3f>(wy);
     float* co = m.cost_object.ptr<float>(y);
     float* cb = m.cost_background.ptr<float>(y);
+    const std::size_t row = static_cast<std::size_t>(wy) * static_cast<std::size_t>(ws.width);
     for (int x = 0; x < act.width; ++x) {
       const int wx = x + act.x;
-      const float* a = ay + wx * s.ach;
-      const float* t = ty + wx * s.td;
+      const std::size_t i = row + static_cast<std::size_t>(wx);
+      const auto ba = static_cast<std::size_t>(s.bin_a[i]),
+                 bt = static_cast<std::size_t>(s.bin_t[i]);
       // Each feature contributes its -ln likelihood ratio (object minus background), clamped.
-      float d = clampf(ao.NegLog(a) - abg.NegLog(a)) + clampf(to.NegLog(t) - tbg.NegLog(t));
-      if (use_k && kvy[wx]) d += clampf(ko.NegLog(ky + wx) - kbg.NegLog(ky + wx));
+      float d = clampf(ao.NegLogBin(ba) - abg.NegLogBin(ba)) +
+                clampf(to.NegLogBin(bt) - tbg.NegLogBin(bt));
+      if (use_k && s.bin_k[i] >= 0) {
+        const auto bk = static_cast<std::size_t>(s.bin_k[i]);
+        d += clampf(ko.NegLogBin(bk) - kbg.NegLogBin(bk));
+      }
       const cv::Vec3f& p = py[wx];
       if (m.ellipsoid.valid && std::isfinite(p[2])) {
         const Eigen::Vector4d ph(p[0], p[1], p[2], 1.0);
@@ -580,7 +640,9 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   s.td = w.features.texture.channels();
   s.texture_offset_px = o.ch3.texture_offset_px;
   t0 = Clock::now();
+  s.kde_bins = o.kde_bins;
   ComputeRanges(&s);
+  ComputeBins(&s);
   PrecomputeEdges(&s, never);
   r.timings_s.emplace_back("edge_features", Since(t0));
   cv::Mat obj = w.object_seed.clone();
@@ -603,11 +665,14 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     auto t1 = Clock::now();
     cv::Mat bg_model = bg;
     if (it > 1 && o.background_window_px > 0) {
-      // Within background_window_px of the region (a disk dilation in O(n): the 5x5 chamfer
-      // distance, within 2 % of Euclidean).
-      cv::Mat dist;
-      cv::distanceTransform(obj == 0, dist, cv::DIST_L2, cv::DIST_MASK_5);
-      bg_model = bg & (dist <= o.background_window_px);
+      // Within about background_window_px of the region: a disk dilation in O(n), as the
+      // Euclidean distance transform on a 4x coarser grid (any object pixel marks its cell).
+      cv::Mat coarse, dist, near;
+      cv::resize(obj, coarse, cv::Size((obj.cols + 3) / 4, (obj.rows + 3) / 4), 0, 0,
+                 cv::INTER_AREA);
+      cv::distanceTransform(coarse == 0, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+      cv::resize(dist <= o.background_window_px / 4.0, near, obj.size(), 0, 0, cv::INTER_NEAREST);
+      bg_model = bg & near;
       if (cv::countNonZero(bg_model) < 50) bg_model = bg;
     }
     const Ch4Models models = BuildUnaries(s, obj, bg_model, o);
@@ -813,6 +878,7 @@ bool OneClickOptions::IsValid(std::string* error) const {
     return fail("need object_seed_radius_m < background_inner_m < background_outer_m");
   }
   if (!(crop_margin_px >= 0)) return fail("crop_margin_px must be >= 0");
+  if (seed_search_px < 0 || seed_search_px > 100) return fail("seed_search_px must be in [0, 100]");
   if (!(T > 0) || !(nu > 0) || !std::isfinite(T) || !std::isfinite(nu)) {
     return fail("T and nu must be positive");
   }
@@ -865,6 +931,7 @@ OneClickResult SegmentAtPixel(const SegmentInput& in, int u, int v, const OneCli
   const oneclick_detail::Window w = MakeWindow(in, u, v, o, o.method != OneClickMethod::kBk2010,
                                                o.method == OneClickMethod::kChapter4, &r.timings_s);
   r.window = w.rect;
+  r.seed_depth_px = w.depth_px;
   r.seed_point_base_m = in.T_base_camera * w.seed_camera_m;
   switch (o.method) {
     case OneClickMethod::kChapter4:
@@ -913,6 +980,10 @@ OneClickResult SegmentAtPixel(const SegmentInput& in, int u, int v, const OneCli
   r.message = std::string(OneClickMethodName(o.method)) + ": " + std::to_string(r.pixels) +
               " px after " + std::to_string(iters) + " iteration" + (iters == 1 ? "" : "s") + ", " +
               OneClickOutcomeName(r.outcome);
+  if (r.seed_depth_px != r.seed_px) {
+    r.message += "; no depth under the click, seeded at the nearest pixel with depth (" +
+                 std::to_string(r.seed_depth_px.x) + ", " + std::to_string(r.seed_depth_px.y) + ")";
+  }
   if (r.collapse_detected) r.message += "; the region collapsed and was re-cut with a hard seed";
   if (r.growth_detected) r.message += "; non-converging growth, rolled back";
   r.timings_s.emplace_back("object", Since(t0));

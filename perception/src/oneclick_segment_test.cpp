@@ -107,6 +107,20 @@ TEST(SegmentAtPixel, DetectsACollapseAndRecoversWithAHardSeed) {
   EXPECT_NE(r.message.find("collapsed"), std::string::npos);
 }
 
+TEST(SegmentAtPixel, SeedsAClickOnADepthHoleAtTheNearestPixelWithDepth) {
+  Scene s = TableWithBox(false, 1);
+  s.in.depth_m(cv::Rect(114, 79, 13, 13)).setTo(std::numeric_limits<float>::quiet_NaN());
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  const OneClickResult r = SegmentAtPixel(s.in, 120, 85, o);
+  EXPECT_EQ(r.seed_px, cv::Point(120, 85));
+  EXPECT_NEAR(cv::norm(r.seed_depth_px - r.seed_px), 7.0, 1.0);
+  EXPECT_NE(r.message.find("nearest pixel with depth"), std::string::npos);
+  EXPECT_NEAR(r.seed_point_base_m.z(), 0.75, 0.03);  // on the box, not the table
+  o.seed_search_px = 5;
+  EXPECT_THROW(SegmentAtPixel(s.in, 120, 85, o), std::invalid_argument);
+}
+
 TEST(SegmentAtPixel, RejectsSeedsOutsideTheImageOrWithoutDepth) {
   Scene s = TableWithBox(false, 3);
   OneClickOptions o;

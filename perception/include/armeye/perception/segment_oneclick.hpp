@@ -22,7 +22,8 @@
 // OneClickOptions. Output: OneClickResult (object mask, points, box, learned matrices, iteration
 // history). Pure computation, no I/O; SegmentAtPixel is thread-safe (no shared state). Bad input
 // throws std::invalid_argument with one line naming it: invalid options, image/depth/camera
-// mismatch, a seed outside the image, or no valid depth at (or within 2 px of) the seed.
+// mismatch, a seed outside the image, or no valid depth within seed_search_px of the seed (a
+// click on a depth hole seeds at the nearest pixel with depth, reported in the result).
 #pragma once
 
 #include <array>
@@ -62,6 +63,9 @@ struct OneClickOptions {
   double background_inner_m = 0.12;     ///< background seed ring: outside this sphere ...
   double background_outer_m = 0.15;     ///< ... and inside this one
   double crop_margin_px = 12;           ///< the work window is the outer sphere's image + this
+  /// No valid depth within 2 px of the click: seed at the nearest pixel with depth this close
+  /// (0 = never; the click is then rejected).
+  int seed_search_px = 10;
   // --- energy, eqs. 4.1 and 4.4 ---
   double T = 1.4e-2;  ///< the thesis' value
   double nu = 0.03;   ///< tuned from the thesis' 0.003 (docs/seg.md)
@@ -139,9 +143,10 @@ struct OneClickIteration {
 
 struct OneClickResult {
   OneClickMethod method = OneClickMethod::kChapter4;
-  cv::Mat mask;         ///< CV_8U image size, 255 = the object
-  cv::Mat points_base;  ///< CV_32FC3 organized, base frame, NaN unknown (the whole image)
-  cv::Point seed_px;
+  cv::Mat mask;             ///< CV_8U image size, 255 = the object
+  cv::Mat points_base;      ///< CV_32FC3 organized, base frame, NaN unknown (the whole image)
+  cv::Point seed_px;        ///< the click
+  cv::Point seed_depth_px;  ///< where the seed's depth came from (seed_px unless it had none)
   Eigen::Vector3d seed_point_base_m = Eigen::Vector3d::Zero();
   cv::Rect window;  ///< work window in the image
   int pixels = 0;   ///< object pixels
