@@ -69,13 +69,15 @@ void ApplyOneClickSetting(const std::string& kv, OneClickOptions* o) {
     o->max_iterations = static_cast<int>(v);
   } else if (name == "background_inner_m") {
     o->background_inner_m = v;
+  } else if (name == "dml_background_share") {
+    o->dml_background_share = v;
   } else if (name == "object_seed_radius_m") {
     o->object_seed_radius_m = v;
   } else {
     throw std::runtime_error("eval segment-suite: --ch4-set: unknown parameter '" + name +
                              "' (T, nu, k_max, ellipsoid_weight, ellipsoid_min_sigma_fraction, "
                              "background_window_px, max_iterations, background_inner_m, "
-                             "object_seed_radius_m)");
+                             "object_seed_radius_m, dml_background_share)");
   }
 }
 

@@ -461,8 +461,8 @@ struct Ch4Metric {
 // Triplets (4.5): similar = 8-neighbour pairs inside the object region; dissimilar = a point of
 // the background region found by walking radially outward from the object's centroid.
 Ch4Metric LearnPairwise(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
-                        const OneClickOptions& o, const std::array<Eigen::Matrix4d, 3>* init,
-                        std::uint32_t seed) {
+                        const cv::Mat& bg_near, const OneClickOptions& o,
+                        const std::array<Eigen::Matrix4d, 3>* init, std::uint32_t seed) {
   const cv::Size ws = obj.size();
   const cv::Moments mom = cv::moments(obj, true);
   const cv::Point2d c(mom.m10 / std::max(mom.m00, 1.0), mom.m01 / std::max(mom.m00, 1.0));
@@ -480,9 +480,14 @@ Ch4Metric LearnPairwise(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg
   std::uniform_real_distribution<double> ang(0, 2 * M_PI);
   std::uniform_int_distribution<std::size_t> pick_px(0, region.empty() ? 0 : region.size() - 1);
   std::uniform_int_distribution<int> pick_dir(4, 7);
+  // The thesis' similar pairs share a label, object or background (4.4.1): a share of the
+  // triplets pairs two background neighbours with a point of the object region.
+  const int n_bg_triplets =
+      static_cast<int>(std::lround(o.dml_background_share * o.dml_max_triplets));
+  const int n_obj_triplets = o.dml_max_triplets - n_bg_triplets;
   const int attempts = region.empty() ? 0 : 8 * o.dml_max_triplets;
   for (int attempt = 0; attempt < attempts; ++attempt) {
-    if (static_cast<int>(triplets.size()) >= o.dml_max_triplets) break;
+    if (static_cast<int>(triplets.size()) >= n_obj_triplets) break;
     const cv::Point p = region[pick_px(rng)];
     const int k = pick_dir(rng);
     const int nx = p.x + kGridDx[k], ny = p.y + kGridDy[k];
@@ -519,6 +524,34 @@ Ch4Metric LearnPairwise(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg
     t.type_dissimilar = Junction(s, p, l);
     raw.push_back({Rho(s, p, q, s.texture_offset_px), Rho(s, p, l, 0)});
     triplets.push_back(t);
+  }
+  if (n_bg_triplets > 0 && !region.empty()) {
+    std::vector<cv::Point> back;
+    for (int y = 0; y < ws.height; ++y) {
+      const std::uint8_t* m = bg_near.ptr<std::uint8_t>(y);
+      const cv::Vec3f* pt = s.w->points_camera.ptr<cv::Vec3f>(y);
+      for (int x = 0; x < ws.width; ++x) {
+        if (m[x] && std::isfinite(pt[x][2])) back.emplace_back(x, y);
+      }
+    }
+    std::uniform_int_distribution<std::size_t> pick_bg(0, back.empty() ? 0 : back.size() - 1);
+    const std::size_t target = triplets.size() + static_cast<std::size_t>(n_bg_triplets);
+    for (int attempt = 0; !back.empty() && attempt < 8 * n_bg_triplets; ++attempt) {
+      if (triplets.size() >= target) break;
+      const cv::Point p = back[pick_bg(rng)];
+      const int k = pick_dir(rng);
+      const cv::Point q(p.x + kGridDx[k], p.y + kGridDy[k]);
+      if (q.x < 0 || q.y < 0 || q.x >= ws.width || q.y >= ws.height ||
+          !bg_near.at<std::uint8_t>(q) || !std::isfinite(s.w->points_camera.at<cv::Vec3f>(q)[2])) {
+        continue;
+      }
+      const cv::Point l = region[pick_px(rng)];
+      DmlTriplet t;
+      t.type_similar = Junction(s, p, q);
+      t.type_dissimilar = Junction(s, p, l);
+      raw.push_back({Rho(s, p, q, s.texture_offset_px), Rho(s, p, l, 0)});
+      triplets.push_back(t);
+    }
   }
   Ch4Metric m;
   // Normalise each feature to a maximum of 1 over the training pairs (4.5).
@@ -680,7 +713,7 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     t1 = Clock::now();
     // Dissimilar points from the region known to be background: the ring and beyond it.
     const Ch4Metric metric =
-        LearnPairwise(s, obj, bg_far, o, init, 977u * static_cast<unsigned>(it));
+        LearnPairwise(s, obj, bg_far, bg_model, o, init, 977u * static_cast<unsigned>(it));
     t_dml += Since(t1);
     last_metrics = metric.dml.metrics;
     init = &last_metrics;
@@ -903,6 +936,9 @@ bool OneClickOptions::IsValid(std::string* error) const {
   }
   if (background_window_px < 0) return fail("background_window_px must be >= 0");
   if (dml_max_triplets < 10) return fail("dml_max_triplets must be >= 10");
+  if (!(dml_background_share >= 0 && dml_background_share <= 0.9)) {
+    return fail("dml_background_share must be in [0, 0.9]");
+  }
   if (!(collapse_fraction > 0 && collapse_fraction <= 1)) {
     return fail("collapse_fraction must be in (0, 1]");
   }

@@ -68,7 +68,7 @@ struct OneClickOptions {
   int seed_search_px = 10;
   // --- energy, eqs. 4.1 and 4.4 ---
   double T = 1.4e-2;  ///< the thesis' value
-  double nu = 0.03;   ///< tuned from the thesis' 0.003 (docs/seg.md)
+  double nu = 0.1;    ///< tuned on the suite's training split (thesis 0.003; docs/seg.md)
   int max_iterations = 12;
   /// Converged when fewer than this share of the object's pixels change label in an iteration.
   double converged_fraction = 0.01;
@@ -82,7 +82,14 @@ struct OneClickOptions {
   int kde_bins = 32;                ///< bins per dimension of the binned kernel density estimates
   double kde_bandwidth_bins = 1.0;  ///< Gaussian kernel sigma in bins
   int kde_max_samples = 20000;
-  EllipsoidFitOptions ellipsoid;
+  /// Li-Griffiths fit; the k search starts at k_max = 6 (tuned on the training split, docs/seg.md):
+  /// the largest k is the flattest ellipsoid allowed, and a blob-like model lets a region seeded
+  /// on one face grow over the rest of a small object.
+  EllipsoidFitOptions ellipsoid = [] {
+    EllipsoidFitOptions e;
+    e.k_max = 6.0;
+    return e;
+  }();
   /// Weight of the ellipsoid log-likelihood ratio in the unary (1 = as eq. 4.2 sums them).
   double ellipsoid_weight = 1.0;
   /// Floor on sigma_al of eq. 4.6 as a share of |min F| (0 = the thesis' plain estimate).
@@ -93,6 +100,10 @@ struct OneClickOptions {
   // --- distance metric learning, 4.4 ---
   DmlOptions dml;
   int dml_max_triplets = 2000;
+  /// Share of the triplets whose similar pair is two background neighbours (the dissimilar point
+  /// then from the object region); the rest pair object neighbours (4.4.1: similar pairs share a
+  /// label, object or background).
+  double dml_background_share = 0.0;
   // --- failure detection and recovery (beyond the thesis) ---
   /// Collapse (figure 4.11): the cut keeps less than this share of the object seed.
   double collapse_fraction = 0.5;
