@@ -140,6 +140,13 @@ int RunSuite(const SuiteOptions& opt) {
     methods.push_back(mm);
   }
   if (methods.empty()) throw std::runtime_error("eval segment-suite: --methods is empty");
+  {
+    // Check the overrides before any output.
+    OneClickOptions check;
+    for (const std::string& kv : opt.ch4_set) ApplyOneClickSetting(kv, &check);
+    std::string bad;
+    if (!check.IsValid(&bad)) throw std::runtime_error("eval segment-suite: --ch4-set: " + bad);
+  }
   const SegmentParams ch3 = ReadSegmentParamsFile(opt.params);
   std::vector<fs::path> scans;
   for (const auto& e : fs::directory_iterator(opt.suite)) {
@@ -207,8 +214,6 @@ int RunSuite(const SuiteOptions& opt) {
         oc.method = methods[mi];
         oc.ch3 = ch3;
         for (const std::string& kv : opt.ch4_set) ApplyOneClickSetting(kv, &oc);
-        std::string bad;
-        if (!oc.IsValid(&bad)) throw std::runtime_error("eval segment-suite: --ch4-set: " + bad);
         OneClickResult r;
         std::string error;
         try {
