@@ -125,6 +125,18 @@ TEST(DaemonSim, DoorRequestOnTheSimulatedRobotGivesTheHandleWithin10mmAndMalform
             << " mm\n";
   EXPECT_TRUE(fs::exists(scan_dir / "results/handle.json"));
   EXPECT_TRUE(fs::exists(scan_dir / "results/overlay.png"));
+  EXPECT_TRUE(fs::exists(scan_dir / "results/confidence.png"));
+  // The daemon finds the handle as `armeye handle` does on the saved scan (the same depth and
+  // the same confidence-weighted door fit).
+  const fs::path cli_out = root / "cli-handle";
+  const armeye::testing::CliResult cli = armeye::testing::RunCli(
+      "handle " + scan_dir.string() + " --out " + cli_out.string() + " --json");
+  ASSERT_EQ(cli.exit_code, 0) << cli.err;
+  const nlohmann::json cli_json = nlohmann::json::parse(cli.out);
+  Eigen::Vector3d cli_center;
+  for (int k = 0; k < 3; ++k) cli_center[k] = cli_json["center_base_m"][k];
+  EXPECT_LT((cli_center - center).norm(), 1e-4)
+      << "daemon " << center.transpose() << " cli " << cli_center.transpose();
 
   // Joint states come from the drives' encoders through the robot's control thread.
   const armeye::testing::CliResult joints =

@@ -32,12 +32,18 @@ double Since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-/// Reference-view depth in metres (CV_32F, NaN unknown) and the camera it is on (the scan's, or
-/// its undistorted version).
-using DepthFn = std::function<Status(const Scan&, cv::Mat* depth_m, PinholeCamera* camera)>;
+/// The reference view's depth as a depth method gives it, on `camera` (the scan's, or its
+/// undistorted version).
+struct DepthMap {
+  cv::Mat depth_m;     ///< CV_32F metres, NaN unknown
+  cv::Mat confidence;  ///< CV_32F in [0, 1] per pixel; empty when the method has none (the truth)
+  PinholeCamera camera;
+};
+using DepthFn = std::function<Status(const Scan&, DepthMap*)>;
 /// The handle box (base frame) from the scan and the organized base-frame cloud of its depth (on
-/// `camera`); *overlay may receive a picture of the result for people (empty: none).
-using HandleFn = std::function<Status(const Scan&, const PinholeCamera& camera,
+/// depth.camera; depth.confidence weighs the door fit as in `armeye handle`); *overlay may
+/// receive a picture of the result for people (empty: none).
+using HandleFn = std::function<Status(const Scan&, const DepthMap& depth,
                                       const cv::Mat& points_base_m, Detection*, cv::Mat* overlay)>;
 /// A CV_16U label map of the reference view (0 background) from the depth (on `camera`); for
 /// OBJECT_AT_PIXEL only the seeded object's label is non-zero.
@@ -69,24 +75,26 @@ Status KeepSeededObject(const ScanRequest& request, const std::string& method, c
   return Status::Ok();
 }
 
-Status GroundTruthDepth(const Scan& scan, cv::Mat* depth_m, PinholeCamera* camera) {
+Status GroundTruthDepth(const Scan& scan, DepthMap* out) {
   if (scan.ref().gt_depth_m.empty()) {
     return Status::Error("depth: ground_truth needs the reference frame's gt_depth");
   }
-  *depth_m = scan.ref().gt_depth_m.clone();
-  *camera = scan.camera;
+  out->depth_m = scan.ref().gt_depth_m.clone();
+  out->confidence = cv::Mat();
+  out->camera = scan.camera;
   return Status::Ok();
 }
 
 /// ReconstructDepth (thesis 2.2 / appendix D) with its default options for `method`.
 DepthFn Reconstruct(armeye::DepthMethod method) {
-  return [method](const Scan& scan, cv::Mat* depth_m, PinholeCamera* camera) {
+  return [method](const Scan& scan, DepthMap* out) {
     DepthOptions options;
     options.method = method;
     try {
       DepthResult r = ReconstructDepth(scan, options);
-      *depth_m = r.depth_m;
-      *camera = r.camera;
+      out->depth_m = r.depth_m;
+      out->confidence = r.confidence;
+      out->camera = r.camera;
       return Status::Ok();
     } catch (const std::invalid_argument& e) {
       return Status::Error(std::string("depth (") + ToString(method) + "): " + e.what());
@@ -94,11 +102,14 @@ DepthFn Reconstruct(armeye::DepthMethod method) {
   };
 }
 
-/// FindHandle (thesis 2.3) with the thesis' parameters and the documented extensions; the
-/// overlay is RenderHandleOverlay's (with the truth in green when the scan has one).
-Status ThesisHandle(const Scan& scan, const PinholeCamera& camera, const cv::Mat& points_base_m,
+/// FindHandle (thesis 2.3) with the thesis' parameters and the documented extensions, fed the
+/// depth's confidence like `armeye handle`; the overlay is RenderHandleOverlay's (with the truth
+/// in green when the scan has one).
+Status ThesisHandle(const Scan& scan, const DepthMap& depth, const cv::Mat& points_base_m,
                     Detection* out, cv::Mat* overlay) {
-  const HandleResult r = FindHandle(points_base_m, scan.ref().T_base_camera.translation());
+  const PinholeCamera& camera = depth.camera;
+  const HandleResult r = FindHandle(points_base_m, scan.ref().T_base_camera.translation(),
+                                    HandleOptions{}, depth.confidence);
   std::optional<OrientedBox> truth;
   if (scan.gt.handle && scan.gt.handle->found) truth = scan.gt.handle->box;
   *overlay = RenderHandleOverlay(ReferenceImageOn(scan, camera), camera, scan.ref().T_base_camera,
@@ -112,7 +123,7 @@ Status ThesisHandle(const Scan& scan, const PinholeCamera& camera, const cv::Mat
   return Status::Ok();
 }
 
-Status GroundTruthHandle(const Scan& scan, const PinholeCamera&, const cv::Mat&, Detection* out,
+Status GroundTruthHandle(const Scan& scan, const DepthMap&, const cv::Mat&, Detection* out,
                          cv::Mat*) {
   if (!scan.gt.handle) return Status::Error("handle: ground_truth needs gt/handle.json");
   if (!scan.gt.handle->found) return Status::Error("handle: the truth says no handle is in view");
@@ -294,17 +305,27 @@ class StandardProcessing : public ProcessingStep {
              const std::atomic<bool>& cancel, ProcessingOutput* out) {
     std::filesystem::create_directories(out_dir);
     auto t0 = Clock::now();
-    cv::Mat depth_m;
-    PinholeCamera camera;
+    DepthMap depth;
     const bool door = request.mode == static_cast<int>(ScanMode::kDoorHandle);
-    if (Status s = (door ? depth_ : objects_depth_)(scan, &depth_m, &camera); !s) return s;
+    if (Status s = (door ? depth_ : objects_depth_)(scan, &depth); !s) return s;
+    const cv::Mat& depth_m = depth.depth_m;
+    const PinholeCamera& camera = depth.camera;
     if (depth_m.type() != CV_32F || depth_m.size() != scan.camera.size()) {
       return Status::Error("depth: the method returned a map of the wrong size or type");
+    }
+    if (!depth.confidence.empty() &&
+        (depth.confidence.type() != CV_32F || depth.confidence.size() != depth_m.size())) {
+      return Status::Error("depth: the method returned a confidence of the wrong size or type");
     }
     cv::Mat valid = (depth_m > 0.0f) & (depth_m < 1e30f);  // NaN compares false
     if (cv::countNonZero(valid) == 0) return Status::Error("depth: no valid pixels");
     WriteDepthPng(out_dir / "depth.png", depth_m, scan.depth_unit_m);
     WriteImage(out_dir / "depth_color.png", ColorizeDepth(depth_m));
+    if (!depth.confidence.empty()) {
+      cv::Mat confidence8;
+      depth.confidence.convertTo(confidence8, CV_8U, 255.0);
+      WriteImage(out_dir / "confidence.png", confidence8);
+    }
     const cv::Mat points = DepthToPointsBase(depth_m, camera, scan.ref().T_base_camera);
     out->reconstruction_s = Since(t0);
     if (cancel) return Status::Error("cancelled after reconstruction");
@@ -314,7 +335,7 @@ class StandardProcessing : public ProcessingStep {
     if (door) {
       Detection handle;
       cv::Mat overlay;
-      const Status found = handle_(scan, camera, points, &handle, &overlay);
+      const Status found = handle_(scan, depth, points, &handle, &overlay);
       if (!overlay.empty()) WriteImage(out_dir / "overlay.png", overlay);
       if (!found) return found;
       handle.id = prefix + "0";
