@@ -136,6 +136,8 @@ nlohmann::json HandleResultToJson(const HandleResult& r) {
                      {"fill_fraction", c.fill_fraction},
                      {"door_inlier_fraction", c.door_inlier_fraction},
                      {"door_noise_m", c.door_noise_m},
+                     {"local_noise_m", c.local_noise_m},
+                     {"score_threshold_m", c.score_threshold_m},
                      {"n_speck_points", c.n_speck_points},
                      {"n_merged_components", c.n_merged_components},
                      {"n_grown_points", c.n_grown_points},

@@ -61,11 +61,42 @@ Eigen::Vector2d ViewDirection(const std::vector<Eigen::Vector2f>& xy,
   return Eigen::Vector2d(median(xs) - camera.x(), median(ys) - camera.y());
 }
 
+/// Robust (1.4826 MAD) noise of an organized cloud along `view_xy` (unit): the second
+/// differences p(c) - (p(c - k) + p(c + k)) / 2 along image rows, which vanish on a plane (up to
+/// perspective spacing), divided by sqrt(1.5) for independent noise. Points whose confidence is
+/// below min_confidence (when given) are skipped. 0 when fewer than 100 triples exist.
+double LocalNoiseAlongView(const cv::Mat& points, const cv::Mat& confidence, float min_confidence,
+                           const Eigen::Vector2d& view_xy) {
+  constexpr int kStep = 8;
+  if (points.cols <= 2 * kStep || !(view_xy.norm() > 0)) return 0.0;
+  const Eigen::Vector2d v = view_xy.normalized();
+  const float vx = static_cast<float>(v.x()), vy = static_cast<float>(v.y());
+  std::vector<float> e;
+  e.reserve(static_cast<std::size_t>(points.rows / 2) * static_cast<std::size_t>(points.cols / 2));
+  for (int r = 0; r < points.rows; r += 2) {
+    const cv::Vec3f* p = points.ptr<cv::Vec3f>(r);
+    const float* cf = confidence.empty() ? nullptr : confidence.ptr<float>(r);
+    for (int c = kStep; c + kStep < points.cols; c += 2) {
+      const cv::Vec3f &a = p[c - kStep], &b = p[c], &d = p[c + kStep];
+      if (!std::isfinite(a[0]) || !std::isfinite(b[0]) || !std::isfinite(d[0])) continue;
+      if (cf && !(cf[c] >= min_confidence)) continue;
+      e.push_back(
+          std::fabs(vx * (b[0] - 0.5f * (a[0] + d[0])) + vy * (b[1] - 0.5f * (a[1] + d[1]))));
+    }
+  }
+  if (e.size() < 100) return 0.0;
+  auto mid = e.begin() + static_cast<std::ptrdiff_t>(e.size() / 2);
+  std::nth_element(e.begin(), mid, e.end());
+  return 1.4826 * static_cast<double>(*mid) / std::sqrt(1.5);
+}
+
 }  // namespace
 
 bool HandleOptions::IsValid(std::string* error) const {
   if (!door.IsValid(error) || !mean_shift.IsValid(error) || !specks.IsValid(error)) return false;
   if (min_points < 2) return Fail(error, "min_points must be at least 2");
+  if (!(score_noise_sigmas >= 0.0) || !std::isfinite(score_noise_sigmas))
+    return Fail(error, "score_noise_sigmas must not be negative");
   if (!(min_door_inlier_fraction >= 0.0 && min_door_inlier_fraction <= 1.0))
     return Fail(error, "min_door_inlier_fraction must be in [0, 1]");
   if (min_handle_points < 1) return Fail(error, "min_handle_points must be at least 1");
@@ -109,6 +140,7 @@ HandleOptions HandleOptions::Thesis() {
   o.door_behind_min_fraction = 0.0;
   o.box_front_trim_fraction = 0.0;
   o.min_door_fit_confidence = 0.0;
+  o.score_noise_sigmas = 0.0;
   return o;
 }
 
@@ -210,7 +242,18 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
   result.confidence.n_door_fit_points = n_fit;
   DoorLine line;
   const Eigen::Vector2d view = ViewDirection(*fit, camera_position_base_m);
-  bool have_line = FitDoorLine(*fit, options.door, &line, view);
+  DoorLineOptions door = options.door;
+  if (options.score_noise_sigmas > 0.0 && door.truncated_quadratic_score) {
+    const double noise_m = LocalNoiseAlongView(
+        points_base_m, confidence, static_cast<float>(options.min_door_fit_confidence), view);
+    result.confidence.local_noise_m = noise_m;
+    door.score_threshold_m = std::clamp(options.score_noise_sigmas * noise_m,
+                                        std::min(door.score_threshold_m, door.inlier_threshold_m),
+                                        door.inlier_threshold_m);
+  }
+  result.confidence.score_threshold_m =
+      door.score_threshold_m > 0.0 ? door.score_threshold_m : door.inlier_threshold_m;
+  bool have_line = FitDoorLine(*fit, door, &line, view);
   // The door is the farthest structure facing the camera: refit behind the line while enough
   // points lie there.
   for (int step = 0;
@@ -229,8 +272,7 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
       if (bx * q.x() + by * q.y() < limit) behind.push_back(q);
     if (behind.size() < need) break;
     DoorLine far;
-    if (!FitDoorLine(behind, options.door, &far, view) ||
-        static_cast<std::size_t>(far.n_inliers) < need)
+    if (!FitDoorLine(behind, door, &far, view) || static_cast<std::size_t>(far.n_inliers) < need)
       break;
     line = far;
     ++result.confidence.door_behind_steps;

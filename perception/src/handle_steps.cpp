@@ -34,10 +34,10 @@ int CountInliers(const float* xy, std::size_t n, float nx, float ny, float d, fl
   return count;
 }
 
-// MSAC cost sum_i min(r_i^2, t^2) and the inlier count of the same line.
-double TruncatedCost(const float* xy, std::size_t n, float nx, float ny, float d, float t,
+// MSAC cost sum_i min(r_i^2, s^2) and the count of the points within t of the same line.
+double TruncatedCost(const float* xy, std::size_t n, float nx, float ny, float d, float s, float t,
                      int* count) {
-  const float t2 = t * t;
+  const float s2 = s * s, t2 = t * t;
   float cost = 0.0f;
   double total = 0.0;
   int inliers = 0;
@@ -49,7 +49,7 @@ double TruncatedCost(const float* xy, std::size_t n, float nx, float ny, float d
       const float r = nx * xy[2 * i] + ny * xy[2 * i + 1] - d;
       const float r2 = r * r;
       inliers += r2 < t2 ? 1 : 0;
-      cost += std::min(r2, t2);
+      cost += std::min(r2, s2);
     }
     total += cost;
   }
@@ -75,6 +75,8 @@ bool DoorLineOptions::IsValid(std::string* error) const {
   if (refine_iterations < 0) return Fail(error, "door.refine_iterations must not be negative");
   if (!(refine_sigmas >= 0.0) || !Finite(refine_sigmas))
     return Fail(error, "door.refine_sigmas must not be negative");
+  if (!(score_threshold_m >= 0.0) || !Finite(score_threshold_m))
+    return Fail(error, "door.score_threshold_m must not be negative");
   if (!(max_view_angle_deg > 0.0) || !Finite(max_view_angle_deg))
     return Fail(error, "door.max_view_angle_deg must be positive");
   return true;
@@ -101,6 +103,8 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
   auto x = [xy](std::size_t i) { return xy[2 * i]; };
   auto y = [xy](std::size_t i) { return xy[2 * i + 1]; };
   const float t = static_cast<float>(options.inlier_threshold_m);
+  const float s =
+      options.score_threshold_m > 0.0 ? static_cast<float>(options.score_threshold_m) : t;
   std::mt19937_64 rng(options.seed);
   std::uniform_int_distribution<std::size_t> pick(0, n - 1);
 
@@ -144,7 +148,7 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     int count = 0;
     double cost = 0.0;
     if (options.truncated_quadratic_score) {
-      cost = TruncatedCost(score_xy, score_n, nx, ny, d, t, &count);
+      cost = TruncatedCost(score_xy, score_n, nx, ny, d, s, t, &count);
     } else {
       count = CountInliers(score_xy, score_n, nx, ny, d, t);
       cost = -count;

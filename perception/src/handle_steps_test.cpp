@@ -53,6 +53,41 @@ TEST(FitDoorLine, FindsTheDoorAmongSixtyPercentOutliers) {
   EXPECT_LE(line.iterations, RansacIterations(0.99, 0.2, 2));
 }
 
+TEST(FitDoorLine, KeepsTheDoorWhenATiltedLineAlsoCatchesAFrameTwoCentimetresProud) {
+  // The door suite's partial-lever-lock-wood in plan, from exact depth: the door x = 0.5 for y
+  // in [-0.06, 0.1] (58 % of the points), a frame face x = 0.48 for y in [-0.12, -0.06] (29 %,
+  // denser: it is nearer), the handle's rose 9 mm proud and its lever 6 cm proud. A line tilted
+  // ~7 degrees through door, rose and frame stays within t = 1 cm of most points, and its
+  // truncated quadratic at t is as low as the door's; at the default score truncation it is not.
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.0002);
+  std::uniform_real_distribution<double> door_y(-0.06, 0.1), frame_y(-0.12, -0.06),
+      rose_y(-0.03, 0.02), lever_y(-0.01, 0.08);
+  std::vector<Eigen::Vector2f> pts;
+  auto add = [&](int n, double x, std::uniform_real_distribution<double>& y) {
+    for (int i = 0; i < n; ++i)
+      pts.emplace_back(static_cast<float>(x + noise(rng)), static_cast<float>(y(rng)));
+  };
+  add(6000, 0.5, door_y);
+  add(3000, 0.48, frame_y);
+  add(700, 0.491, rose_y);
+  add(700, 0.441, lever_y);
+  std::shuffle(pts.begin(), pts.end(), rng);
+  DoorLine line;
+  ASSERT_TRUE(FitDoorLine(pts, DoorLineOptions{}, &line, Eigen::Vector2d(1.0, 0.14)));
+  EXPECT_LT(AngleDeg(line.normal, Eigen::Vector2d::UnitX()), 0.2);
+  EXPECT_NEAR(line.point_m.x(), 0.5, 0.001);
+  DoorLineOptions at_t;
+  at_t.score_threshold_m = 0.0;  // truncation at t, as before
+  DoorLine tilted;
+  ASSERT_TRUE(FitDoorLine(pts, at_t, &tilted, Eigen::Vector2d(1.0, 0.14)));
+  EXPECT_GT(AngleDeg(tilted.normal, Eigen::Vector2d::UnitX()), 3.0)
+      << "the case no longer separates the two truncations";
+  DoorLineOptions bad;
+  bad.score_threshold_m = -0.001;
+  EXPECT_THROW(FitDoorLine(pts, bad, &line), std::invalid_argument);
+}
+
 TEST(FitDoorLine, SkipsLinesThatDoNotFaceTheCamera) {
   // A door x = 0.5 (normal along x) holding 30 % of the points and the side face of a protruding
   // wall y = -0.1 for x in [0.3, 0.5] (normal along y) holding 70 %: the camera at the origin

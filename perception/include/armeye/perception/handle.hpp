@@ -82,6 +82,17 @@ struct HandleOptions {
   /// is a noisy, slanted guess while its confident points (edges, shadows, texture) are right,
   /// and the door normal is read from the line. Ignored when fewer than min_points pass.
   double min_door_fit_confidence = 0.3;
+  /// Beyond the thesis: the door line's score truncation (DoorLineOptions::score_threshold_m)
+  /// follows the depth's noise: s = clamp(score_noise_sigmas * local noise, door.score_threshold_m,
+  /// door.inlier_threshold_m), the local noise being the robust spread of the second differences
+  /// of the cloud along image rows (8 px apart, along the viewing direction), which a plane does
+  /// not have. Exact depth gets the tight truncation that keeps the door from a line tilted onto a
+  /// frame; reconstructed depth gets t: its errors are correlated over more than 8 px, so the local
+  /// spread sees 0.4-1.1 of the door's residual noise on the door suite (paint-lever-lock: 2.0 mm
+  /// local, 5.1 mm on the door), and a truncation below ~3 door sigmas picks a dense noisy strip
+  /// (paint-lever-lock's normal 4.3 deg at s = 6 mm, 2.1 deg at t). Hence 8 local sigmas: any
+  /// local noise above 1.25 mm keeps t. 0 = door.score_threshold_m as given.
+  double score_noise_sigmas = 8.0;
   /// FitHandleBox's front_trim_fraction: the front face at the 99.5 % quantile of the handle
   /// points' offsets from the door (depth outliers in front do not push it out).
   double box_front_trim_fraction = 0.005;
@@ -127,6 +138,8 @@ struct HandleConfidence {
   int n_grown_points = 0;             ///< door-cluster points taken as the handle's base
   int door_behind_steps = 0;          ///< times the door line moved to a farther structure
   double door_noise_m = 0.0;          ///< robust std of the door's residuals (DoorLine)
+  double local_noise_m = 0.0;         ///< the depth's local noise (score_noise_sigmas)
+  double score_threshold_m = 0.0;     ///< the door line's score truncation used
   int n_door_fit_points = 0;          ///< points the door line was fitted to
   /// The excess offset band grown into (from the door, metres); 0, 0 when none.
   double grow_band_m[2] = {0.0, 0.0};

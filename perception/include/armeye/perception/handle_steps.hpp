@@ -40,6 +40,11 @@ struct DoorLineOptions {
   /// instead of the inlier count of eq. 2.7, so a line tilted to catch a door frame 2 cm in
   /// front does not beat the door. The iteration count still follows the inlier ratio.
   bool truncated_quadratic_score = true;
+  /// The truncation s of that score, min(r_i^2, s^2) (0 = t). Tighter than t: at s = t a line
+  /// tilted 7 degrees through a door and a frame 2 cm proud of it scores as well as the door
+  /// (1 % apart on the door suite's partial-lever-lock-wood from exact depth); at s = t / 2 the
+  /// door wins by 60 %. Inlier counts (eq. A.1's w) and the refinement still use t.
+  double score_threshold_m = 0.005;
   /// At least this many samples whatever eq. A.1 says (it says 6 for w = 0.8, too few to sample
   /// two door points when a frame competes), and samples are scored on at most score_points
   /// evenly strided points (0 = all); the refinement uses all points.
