@@ -18,14 +18,14 @@
 namespace armeye::depth_internal {
 namespace {
 
-constexpr int kCensusRadius = 3;  // 7x7 window, 48 bits
-constexpr int kCostScale = 4;     // cost = kCostScale * mean Hamming distance
-constexpr int kMaxViews = 32;     // views fused per pixel
-constexpr float kNoViewCost = 24.0f;
-constexpr float kFlatContrast = 0.3f;  // 7x7 intensity std (8-bit) below which nothing matches
-constexpr float kTexturedContrast =
-    1.2f;  // ... above kFlatContrast + this, full confidence  // mean Hamming when no view sees the
-           // point (chance level)
+constexpr int kCensusRadius = 3;      // 7x7 window, 48 bits
+constexpr int kCostScale = 4;         // cost = kCostScale * mean Hamming distance
+constexpr int kMaxViews = 32;         // views fused per pixel
+constexpr float kNoViewCost = 24.0f;  // mean Hamming when no view sees the point (chance level)
+constexpr int kEdgeRadiusPx = 10;     // full-resolution reach of ResolveEdges
+constexpr float kEdgeMargin = 0.8f;  // ... whose candidates must cost at most this share of the own
+constexpr float kFlatContrast = 0.3f;      // 7x7 intensity std (8-bit) below which nothing matches
+constexpr float kTexturedContrast = 1.2f;  // ... above kFlatContrast + this, full confidence
 
 /// A census-transformed image: bit i of a pixel is set when neighbour i is darker than the centre.
 struct CensusImage {
@@ -482,34 +482,34 @@ SubpixelInputs MakeSubpixelInputs(const PreparedScan& p, const std::vector<int>&
   return in;
 }
 
-/// Sub-pixel refinement on full-resolution intensities: for each pixel, costs at rho - h, rho,
-/// rho + h from bilinearly sampled normalised intensities (mean of the best k views, absolute
-/// differences, unseen views at a fixed penalty), aggregated over 5x5 pixels along the per-pixel
-/// hypotheses (so the window follows slanted surfaces), then the minimum of an equiangular fit
-/// (moved at most h). Census with nearest sampling alone locks depths to whole plane steps; this
-/// removes it.
-void SubpixelRefine(const SubpixelInputs& in, double h, int best_k, cv::Mat* rho) {
+/// Per-pixel matching cost of the hypotheses rho(x, y) + offsets[k] on full-resolution
+/// intensities: the mean of the best k views' absolute differences of bilinearly sampled
+/// normalised intensities, views that do not see the point at a fixed penalty. Only pixels where
+/// `mask` is set are evaluated (an empty mask = all); the others get 0.
+template <int K>
+void PixelCosts(const SubpixelInputs& in, const cv::Mat& rho, const std::array<float, K>& offsets,
+                int best_k, const cv::Mat& mask, std::array<cv::Mat, K>* cost) {
   const int W = in.ref.cols, H = in.ref.rows, V = static_cast<int>(in.views.size());
   constexpr float kUnseen = 1.5f;
-  std::array<cv::Mat, 3> cost;
-  for (auto& c : cost) c.create(H, W, CV_32F);
-  const float hf = static_cast<float>(h);
+  for (auto& c : *cost) c = cv::Mat::zeros(H, W, CV_32F);
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
-    std::vector<float> per(static_cast<std::size_t>(V) * 3);
-    std::array<int, 3> n{};
-    for (int y = rows.start; y < rows.end; ++y)
+    std::vector<float> per(static_cast<std::size_t>(V) * K);
+    std::array<int, K> n{};
+    for (int y = rows.start; y < rows.end; ++y) {
+      const std::uint8_t* m = mask.empty() ? nullptr : mask.ptr<std::uint8_t>(y);
       for (int x = 0; x < W; ++x) {
-        const float r0 = rho->at<float>(y, x);
+        if (m && !m[x]) continue;
+        const float r0 = rho.at<float>(y, x);
         const float fr = in.ref.at<float>(y, x);
-        n = {0, 0, 0};
+        std::fill(n.begin(), n.end(), 0);
         for (int v = 0; v < V; ++v) {
           const ViewGeometry& g = in.geometry[static_cast<std::size_t>(v)];
           const float ax = g.M(0, 0) * x + g.M(0, 1) * y + g.M(0, 2);
           const float ay = g.M(1, 0) * x + g.M(1, 1) * y + g.M(1, 2);
           const float az = g.M(2, 0) * x + g.M(2, 1) * y + g.M(2, 2);
           const cv::Mat& o = in.views[static_cast<std::size_t>(v)];
-          for (int k = 0; k < 3; ++k) {
-            const float r = r0 + static_cast<float>(k - 1) * hf;
+          for (int k = 0; k < K; ++k) {
+            const float r = r0 + offsets[static_cast<std::size_t>(k)];
             const float z = az + r * g.b.z();
             if (!(z > 1e-6f)) continue;
             const float u = (ax + r * g.b.x()) / z, w = (ay + r * g.b.y()) / z;
@@ -524,17 +524,30 @@ void SubpixelRefine(const SubpixelInputs& in, double h, int best_k, cv::Mat* rho
                 std::abs(fr - s);
           }
         }
-        for (int k = 0; k < 3; ++k) {
+        for (int k = 0; k < K; ++k) {
           float* first = &per[static_cast<std::size_t>(k) * V];
           const int nk = n[static_cast<std::size_t>(k)];
-          const int m = std::min(nk, best_k);
-          if (m < nk) std::nth_element(first, first + m, first + nk);
-          float sum = kUnseen * static_cast<float>(best_k - m);
-          for (int i = 0; i < m; ++i) sum += first[i];
-          cost[static_cast<std::size_t>(k)].at<float>(y, x) = sum / static_cast<float>(best_k);
+          const int mk = std::min(nk, best_k);
+          if (mk < nk) std::nth_element(first, first + mk, first + nk);
+          float sum = kUnseen * static_cast<float>(best_k - mk);
+          for (int i = 0; i < mk; ++i) sum += first[i];
+          (*cost)[static_cast<std::size_t>(k)].template at<float>(y, x) =
+              sum / static_cast<float>(best_k);
         }
       }
+    }
   });
+}
+
+/// Sub-pixel refinement on full-resolution intensities: for each pixel, costs at rho - h, rho,
+/// rho + h (PixelCosts), aggregated over 5x5 pixels along the per-pixel hypotheses (so the window
+/// follows slanted surfaces), then the minimum of an equiangular fit (moved at most h). Census
+/// with nearest sampling alone locks depths to whole plane steps; this removes it.
+void SubpixelRefine(const SubpixelInputs& in, double h, int best_k, cv::Mat* rho) {
+  const int W = in.ref.cols, H = in.ref.rows;
+  const float hf = static_cast<float>(h);
+  std::array<cv::Mat, 3> cost;
+  PixelCosts<3>(in, *rho, {-hf, 0.0f, hf}, best_k, cv::Mat(), &cost);
   for (auto& c : cost) cv::boxFilter(c, c, CV_32F, cv::Size(5, 5));
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
@@ -545,6 +558,53 @@ void SubpixelRefine(const SubpixelInputs& in, double h, int best_k, cv::Mat* rho
       const float den = 2.0f * (std::max(l, r) - c);
       if (den > 1e-6f) rho->at<float>(y, x) += hf * std::clamp((l - r) / den, -1.0f, 1.0f);
     }
+}
+
+/// Sharpens depth edges on full-resolution intensities. The coarse levels match with windows of
+/// up to 28 full-resolution pixels, so a nearer surface spreads over the farther one next to it
+/// (foreground fattening) by up to half that. Where the inverse depth within `radius` pixels along
+/// the dominant epipolar direction spans more than 2 h, the farthest and the nearest value there
+/// compete with the pixel's own on PixelCosts aggregated over 5x5 pixels; one wins when it costs
+/// at most kEdgeMargin of the own (SubpixelRefine then removes what is left of a step). The 5x5
+/// window and the best-k views (the ones that see past the occluder) keep the edge within about 2
+/// pixels of the true one.
+void ResolveEdges(const SubpixelInputs& in, double h, int best_k, bool along_rows, int radius,
+                  cv::Mat* rho) {
+  const cv::Size ksize = along_rows ? cv::Size(2 * radius + 1, 1) : cv::Size(1, 2 * radius + 1);
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, ksize);
+  cv::Mat lo, hi;
+  cv::erode(*rho, lo, kernel);
+  cv::dilate(*rho, hi, kernel);
+  const cv::Mat edge = (hi - lo) > static_cast<float>(2.0 * h);
+  if (cv::countNonZero(edge) == 0) return;
+  cv::Mat support;
+  cv::dilate(edge, support, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
+  const std::array<float, 1> offsets = {0.0f};
+  cv::Mat best_cost(rho->size(), CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+  cv::Mat best_rho = rho->clone();
+  const std::array<const cv::Mat*, 3> candidates = {rho, &lo, &hi};
+  for (std::size_t ci = 0; ci < candidates.size(); ++ci) {
+    const cv::Mat* candidate = candidates[ci];
+    const float factor = ci == 0 ? 1.0f : kEdgeMargin;
+    std::array<cv::Mat, 1> cost;
+    PixelCosts<1>(in, *candidate, offsets, best_k, support, &cost);
+    for (std::size_t k = 0; k < cost.size(); ++k) {
+      cv::boxFilter(cost[k], cost[k], CV_32F, cv::Size(5, 5));
+      for (int y = 0; y < rho->rows; ++y) {
+        const std::uint8_t* e = edge.ptr<std::uint8_t>(y);
+        const float* c = cost[k].ptr<float>(y);
+        const float* r = candidate->ptr<float>(y);
+        float* bc = best_cost.ptr<float>(y);
+        float* br = best_rho.ptr<float>(y);
+        for (int x = 0; x < rho->cols; ++x)
+          if (e[x] && c[x] < bc[x] * factor) {
+            bc[x] = c[x];
+            br[x] = r[x] + offsets[k];
+          }
+      }
+    }
+  }
+  *rho = best_rho;
 }
 
 /// A copy of the prepared scan with frame `j` as the reference (for the left-right check).
@@ -698,9 +758,18 @@ void ReconstructFast(const PreparedScan& p, const DepthOptions& o, DepthResult* 
   }
   cv::medianBlur(rho, rho, 3);
   const SubpixelInputs sub = MakeSubpixelInputs(p, views);
+  timer.Mark("normalise");
   // After a coarse start the estimate may be a whole step off; after a full-resolution SGM
   // only the sub-step remains.
   const double h = plan.level > 0 ? step : 0.5 * step;
+  {
+    const Eigen::Vector3d t = p.T_ref_frame[static_cast<std::size_t>(views[0])].translation();
+    // Seeing past an occluder needs views on its far side among the best k: with fewer than
+    // three (scans of under five matched views) the competition is decided by the wrong views.
+    if (best_k >= 3)
+      ResolveEdges(sub, h, best_k, std::abs(t.x()) >= std::abs(t.y()), kEdgeRadiusPx, &rho);
+  }
+  timer.Mark("edges");
   SubpixelRefine(sub, h, best_k, &rho);
   SubpixelRefine(sub, 0.5 * h, best_k, &rho);
   timer.Mark("subpixel");

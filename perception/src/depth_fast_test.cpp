@@ -100,6 +100,46 @@ TEST(FastDepth, KeepsAStepEdgeSharp) {
   EXPECT_NEAR(r.depth_m.at<float>(y, edge_x + 4), 0.6, 0.006);
 }
 
+TEST(FastDepth, FindsTheDepthRangeOnARepetitiveCheckerTexture) {
+  // Checker squares of 2 cm at 0.6 m repeat every 54 px at this scale, and the widest view moves
+  // 108 px: tracking into it directly locks onto another repetition (a range far off the truth).
+  Patch p = depth_testing::FrontoParallel(0.6, 0.003, 3);
+  p.checker_m = 0.02;
+  const Scan s = LineScan({p});
+  const DepthResult r = ReconstructDepth(s);
+  EXPECT_LT(r.min_depth_m, 0.6);
+  EXPECT_GT(r.max_depth_m, 0.6);
+  const Errors e = Compare(r.depth_m, s.ref().gt_depth_m, 8);
+  EXPECT_GT(e.completeness, 0.95);
+  EXPECT_LT(e.median_abs_m, 0.003);  // 2.5 px of the widest view's disparity: flat squares
+}
+
+TEST(FastDepth, KeepsTheFartherSurfaceUpToItsOcclusionEdge) {
+  // A box face 12 cm in front of a plane: the coarse levels' wide windows spread the nearer
+  // surface over the farther one next to it unless the edge is resolved at full resolution.
+  Patch back = depth_testing::FrontoParallel(0.62, 0.003, 4);
+  Patch front = depth_testing::FrontoParallel(0.5, 0.003, 5);
+  front.half_u_m = 0.04;
+  front.half_v_m = 0.04;
+  const Scan s = LineScan({back, front});
+  const DepthResult r = ReconstructDepth(s);
+  const cv::Mat& gt = s.ref().gt_depth_m;
+  int near_edge = 0, wrong = 0;
+  for (int y = 0; y < gt.rows; ++y)
+    for (int x = 0; x < gt.cols; ++x) {
+      const float g = gt.at<float>(y, x), z = r.depth_m.at<float>(y, x);
+      if (!(g > 0.6f)) continue;  // the farther plane only
+      // Within 10 px of the front face's left or right edge, on its rows.
+      const double X = (x - s.camera.cx) / s.camera.fx * 0.5,
+                   Y = (y - s.camera.cy) / s.camera.fy * 0.5;
+      if (std::abs(Y) > 0.035 || std::abs(std::abs(X) - 0.04) * s.camera.fx / 0.5 > 10.0) continue;
+      ++near_edge;
+      wrong += !(std::abs(z - g) < 0.01f) ? 1 : 0;
+    }
+  ASSERT_GT(near_edge, 500);
+  EXPECT_LT(static_cast<double>(wrong) / near_edge, 0.05);  // 0.099 without ResolveEdges
+}
+
 TEST(FastDepth, WorksOnATwoViewScan) {
   const Scan s = LineScan({depth_testing::FrontoParallel(0.5)}, 2);
   const DepthResult r = ReconstructDepth(s);

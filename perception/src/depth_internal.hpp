@@ -27,9 +27,11 @@ struct PreparedScan {
 /// Validates the scan (throws std::invalid_argument naming the problem) and prepares it.
 PreparedScan Prepare(const Scan& scan);
 
-/// Estimates [min, max] depth of the reference view by tracking corners into up to three other
-/// views (pyramidal Lucas-Kanade with a forward-backward check) and triangulating them
-/// (eqs. 2.2-2.5); robust 4th/96th percentiles. False when too few points triangulate.
+/// Estimates [min, max] depth of the reference view by tracking corners (pyramidal Lucas-Kanade
+/// with a forward-backward check) into a ladder of views of growing baseline (each <= 4x the
+/// previous), every one after the nearest started from the position the depth so far predicts,
+/// and triangulating them (eqs. 2.2-2.5); robust 4th/96th percentiles. False when too few points
+/// triangulate. Large motions on repetitive textures are never searched for, only predicted.
 bool EstimateDepthRange(const PreparedScan& prepared, double* min_depth_m, double* max_depth_m);
 
 /// Other frames chosen for matching: farthest-point sampling of camera centres with the

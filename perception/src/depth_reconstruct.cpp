@@ -163,32 +163,79 @@ bool EstimateDepthRange(const PreparedScan& p, double* min_depth_m, double* max_
   std::vector<cv::Point2f> corners;
   cv::goodFeaturesToTrack(ref, corners, 800, 0.005, 5);
   if (corners.size() < 10) return false;
-  // The widest view and the middle one (robust against both small parallax and large motion).
+  // A ladder of views by growing baseline, each at most kLadderRatio x the previous one, up to
+  // the widest: the nearest view is tracked without a prior (small motion, no aliasing on
+  // repetitive textures such as checkers), every wider one from the position predicted by the
+  // depth triangulated so far, so a large motion never has to be found by the tracker's search.
+  constexpr double kLadderRatio = 4.0;
   std::vector<int> views = SelectViews(p, 0);
   std::sort(views.begin(), views.end(), [&](int a, int b) {
     return p.baseline_m[static_cast<std::size_t>(a)] < p.baseline_m[static_cast<std::size_t>(b)];
   });
-  std::vector<int> use = {views.back()};
-  if (views.size() >= 3) use.push_back(views[views.size() / 2]);
-  const Eigen::Matrix3d K_inv = p.camera.Scaled(scale).KEigen().inverse();
-  std::vector<double> depths;
-  for (int j : use) {
-    const cv::Mat other = down(p.gray[static_cast<std::size_t>(j)]);
-    std::vector<cv::Point2f> fwd, back;
+  std::vector<int> ladder;
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const double b = p.baseline_m[static_cast<std::size_t>(views[i])];
+    if (b < 1e-3) continue;
+    const bool last = i + 1 == views.size();
+    const double next = last ? 0.0 : p.baseline_m[static_cast<std::size_t>(views[i + 1])];
+    if (ladder.empty() || last ||
+        next > kLadderRatio * p.baseline_m[static_cast<std::size_t>(ladder.back())])
+      ladder.push_back(views[i]);
+  }
+  const PinholeCamera cam = p.camera.Scaled(scale);
+  const Eigen::Matrix3d K = cam.KEigen(), K_inv = K.inverse();
+  const std::size_t n = corners.size();
+  std::vector<double> depth(n, 0.0);     // 0 = not triangulated yet
+  std::vector<double> baseline(n, 0.0);  // of the view that gave depth[i]
+  const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+  for (std::size_t stage = 0; stage < ladder.size(); ++stage) {
+    const int j = ladder[stage];
+    const Eigen::Isometry3d& T = p.T_ref_frame[static_cast<std::size_t>(j)];
+    const Eigen::Isometry3d T_j_ref = T.inverse();
+    // Predicted positions: from the depth so far, or for a point at infinity (the rotation alone).
+    std::vector<cv::Point2f> fwd(n), back;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d ray = K_inv * Eigen::Vector3d(corners[i].x, corners[i].y, 1.0);
+      const Eigen::Vector3d q = depth[i] > 0.0 ? Eigen::Vector3d(K * (T_j_ref * (ray * depth[i])))
+                                               : Eigen::Vector3d(K * (T_j_ref.linear() * ray));
+      fwd[i] = q.z() > 1e-9 ? cv::Point2f(static_cast<float>(q.x() / q.z()),
+                                          static_cast<float>(q.y() / q.z()))
+                            : corners[i];
+    }
+    const std::vector<cv::Point2f> predicted = fwd;
     std::vector<uchar> st1, st2;
     std::vector<float> err;
-    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
-    cv::calcOpticalFlowPyrLK(ref, other, corners, fwd, st1, err, cv::Size(21, 21), 5, term);
-    cv::calcOpticalFlowPyrLK(other, ref, fwd, back, st2, err, cv::Size(21, 21), 5, term);
-    const Eigen::Isometry3d& T = p.T_ref_frame[static_cast<std::size_t>(j)];
-    for (std::size_t i = 0; i < corners.size(); ++i) {
+    const cv::Mat other = down(p.gray[static_cast<std::size_t>(j)]);
+    const int levels = stage == 0 ? 5 : 3;
+    cv::calcOpticalFlowPyrLK(ref, other, corners, fwd, st1, err, cv::Size(21, 21), levels, term,
+                             cv::OPTFLOW_USE_INITIAL_FLOW);
+    back = corners;  // the backward track starts where the point came from
+    cv::calcOpticalFlowPyrLK(other, ref, fwd, back, st2, err, cv::Size(21, 21), levels, term,
+                             cv::OPTFLOW_USE_INITIAL_FLOW);
+    for (std::size_t i = 0; i < n; ++i) {
       if (!st1[i] || !st2[i] || cv::norm(back[i] - corners[i]) > 0.5) continue;
+      // A tracked point far from where its depth put it jumped to another repetition of the
+      // texture (or is an occlusion): keep the earlier estimate.
+      if (depth[i] > 0.0 && cv::norm(fwd[i] - predicted[i]) > 3.0) continue;
       const Eigen::Vector3d v = K_inv * Eigen::Vector3d(corners[i].x, corners[i].y, 1.0);
       const Eigen::Vector3d vp = T.linear() * (K_inv * Eigen::Vector3d(fwd[i].x, fwd[i].y, 1.0));
       const auto pt = TriangulateClosestApproach(v, vp, T.translation(), 0.2 * M_PI / 180.0);
-      if (pt && pt->z() > 0.0) depths.push_back(pt->z());
+      if (pt && pt->z() > 0.0) {
+        depth[i] = pt->z();
+        baseline[i] = p.baseline_m[static_cast<std::size_t>(j)];
+      }
     }
   }
+  // The range comes from points confirmed by a wide view (at least half the widest baseline):
+  // a depth from the nearest views alone is too uncertain to widen the range for.
+  const double widest =
+      ladder.empty() ? 0.0 : p.baseline_m[static_cast<std::size_t>(ladder.back())];
+  std::vector<double> depths;
+  for (std::size_t i = 0; i < n; ++i)
+    if (depth[i] > 0.0 && baseline[i] >= 0.5 * widest) depths.push_back(depth[i]);
+  if (depths.size() < 10)  // the wide views see too little: take what the nearer ones give
+    for (std::size_t i = 0; i < n; ++i)
+      if (depth[i] > 0.0 && baseline[i] < 0.5 * widest) depths.push_back(depth[i]);
   if (depths.size() < 10) return false;
   std::sort(depths.begin(), depths.end());
   *min_depth_m = depths[static_cast<std::size_t>(0.04 * (depths.size() - 1))];

@@ -26,6 +26,9 @@ struct Patch {
   double half_v_m = 1e3;
   double cell_m = 0.003;
   std::uint32_t seed = 1;
+  /// > 0: a checkerboard of this square size (metres) with a faint noise texture on top, the
+  /// repetitive pattern that makes large image motions ambiguous to a tracker.
+  double checker_m = 0.0;
 };
 
 inline double LatticeValue(std::int64_t i, std::int64_t j, std::uint32_t seed) {
@@ -67,6 +70,11 @@ inline double CastRay(const std::vector<Patch>& patches, const Eigen::Vector3d& 
     // Two octaves so that the pattern is rich at several scales.
     *intensity = 0.65 * Texture(a / p.cell_m, b / p.cell_m, p.seed) +
                  0.35 * Texture(a / (0.37 * p.cell_m), b / (0.37 * p.cell_m), p.seed + 7);
+    if (p.checker_m > 0.0) {
+      const auto parity = static_cast<std::int64_t>(std::floor(a / p.checker_m)) +
+                          static_cast<std::int64_t>(std::floor(b / p.checker_m));
+      *intensity = ((parity & 1) ? 0.85 : 0.15) + 0.12 * (*intensity - 0.5);
+    }
   }
   return best;
 }
