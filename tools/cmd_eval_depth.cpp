@@ -34,6 +34,8 @@ nlohmann::json ToJson(const DepthMetrics& m) {
                       {"estimated_pixels", p.estimated_pixels},
                       {"mean_depth_m", p.mean_depth_m},
                       {"std_mm", 1e3 * p.std_m},
+                      {"interior_pixels", p.interior_pixels},
+                      {"interior_std_mm", 1e3 * p.interior_std_m},
                       {"rms_to_gt_plane_mm", 1e3 * p.rms_to_gt_plane_m}});
   j["planes"] = planes;
   return j;
@@ -56,7 +58,8 @@ void SetupEvalDepth(CLI::App& app, Run& run) {
       "rectified\n"
       "two-view scans; and for the largest planar regions of the ground truth the standard "
       "deviation\n"
-      "of the estimated points from their fitted plane (thesis table D.1).\n"
+      "of the estimated points from their fitted plane (thesis table D.1), also over the region's\n"
+      "interior only (>= 5 px from its outline: the surface's noise without the outlines).\n"
       "Example: armeye eval depth ../shared/data/middlebury2003-cones /tmp/cones/depth.png");
   run = [opt] {
     const Scan scan = ReadScan(opt->scan);
@@ -95,8 +98,9 @@ void SetupEvalDepth(CLI::App& app, Run& run) {
     for (std::size_t i = 0; i < m.planes.size(); ++i) {
       const PlanarRegionStats& p = m.planes[i];
       std::cout << std::setprecision(2) << "  plane " << i << "       std " << 1e3 * p.std_m
-                << " mm, rms to true plane " << 1e3 * p.rms_to_gt_plane_m << " mm at "
-                << p.mean_depth_m << " m (" << p.estimated_pixels << "/" << p.pixels << " px)\n";
+                << " mm (interior " << 1e3 * p.interior_std_m << " mm), rms to true plane "
+                << 1e3 * p.rms_to_gt_plane_m << " mm at " << p.mean_depth_m << " m ("
+                << p.estimated_pixels << "/" << p.pixels << " px)\n";
     }
     return 0;
   };

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
 
 namespace armeye {
 namespace {
@@ -70,6 +71,8 @@ bool DepthEvalOptions::IsValid(std::string* error) const {
     why << "fx_baseline_px_m must be >= 0";
   else if (!(bad_threshold_px > 0.0))
     why << "bad_threshold_px must be positive";
+  else if (plane_interior_margin_px < 0)
+    why << "plane_interior_margin_px must be >= 0";
   else if (max_planes < 0)
     why << "max_planes must be >= 0";
   else if (!(min_plane_fraction > 0.0 && min_plane_fraction <= 1.0))
@@ -141,7 +144,12 @@ DepthMetrics EvaluateDepth(const cv::Mat& depth_m, const cv::Mat& gt_depth_m,
   const std::size_t min_pixels = static_cast<std::size_t>(o.min_plane_fraction * m.gt_pixels);
   for (int k = 0; k < o.max_planes && pts.size() >= std::max<std::size_t>(min_pixels, 3); ++k) {
     const std::vector<char> in = RansacPlane(pts, tol, &rng);
-    std::vector<Eigen::Vector3d> gt_in, est_in, rest_pts;
+    cv::Mat region(gt_pts.size(), CV_8U, cv::Scalar(0));
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      if (in[i]) region.at<std::uint8_t>(pix[i]) = 255;
+    cv::Mat inside;  // distance (px) to the nearest pixel outside the region
+    cv::distanceTransform(region, inside, cv::DIST_L2, 3);
+    std::vector<Eigen::Vector3d> gt_in, est_in, est_interior, rest_pts;
     std::vector<double> rest_tol;
     std::vector<cv::Point> rest_pix;
     double mean_z = 0.0;
@@ -150,7 +158,11 @@ DepthMetrics EvaluateDepth(const cv::Mat& depth_m, const cv::Mat& gt_depth_m,
         gt_in.push_back(pts[i]);
         mean_z += pts[i].z();
         const cv::Vec3f e = est_pts.at<cv::Vec3f>(pix[i]);
-        if (std::isfinite(e[2])) est_in.emplace_back(e[0], e[1], e[2]);
+        if (std::isfinite(e[2])) {
+          est_in.emplace_back(e[0], e[1], e[2]);
+          if (inside.at<float>(pix[i]) >= static_cast<float>(o.plane_interior_margin_px))
+            est_interior.push_back(est_in.back());
+        }
       } else {
         rest_pts.push_back(pts[i]);
         rest_tol.push_back(tol[i]);
@@ -173,6 +185,12 @@ DepthMetrics EvaluateDepth(const cv::Mat& depth_m, const cv::Mat& gt_depth_m,
       }
       s.std_m = std::sqrt(se / static_cast<double>(est_in.size()));
       s.rms_to_gt_plane_m = std::sqrt(sg / static_cast<double>(est_in.size()));
+    }
+    s.interior_pixels = static_cast<int>(est_interior.size());
+    if (FitPlane(est_interior, &n_est, &d_est)) {
+      double se = 0.0;
+      for (const auto& p : est_interior) se += std::pow(n_est.dot(p) + d_est, 2);
+      s.interior_std_m = std::sqrt(se / static_cast<double>(est_interior.size()));
     }
     m.planes.push_back(s);
     pts = std::move(rest_pts);

@@ -61,6 +61,23 @@ TEST(EvaluateDepth, MeasuresTheSpreadAboutAFittedPlane) {
   EXPECT_NEAR(m.planes[0].mean_depth_m, 1.0, 1e-6);
 }
 
+TEST(EvaluateDepth, SeparatesTheSurfaceNoiseFromMisplacedOutlines) {
+  // A plane at 1 m with a block at 0.9 m in its middle; the estimate is the truth plus 1 mm of
+  // noise, with the block spread 2 px over the plane around it (foreground fattening).
+  cv::Mat gt(60, 80, CV_32F, cv::Scalar(1.0f));
+  gt(cv::Rect(30, 20, 20, 20)).setTo(0.9f);
+  cv::Mat est = gt.clone();
+  est(cv::Rect(28, 18, 24, 24)).setTo(0.9f);
+  std::mt19937 rng(5);
+  std::normal_distribution<float> n(0.0f, 0.001f);
+  for (int i = 0; i < static_cast<int>(est.total()); ++i) est.at<float>(i) += n(rng);
+  const DepthMetrics m = EvaluateDepth(est, gt, SmallCamera());
+  ASSERT_FALSE(m.planes.empty());
+  EXPECT_GT(m.planes[0].std_m, 0.01);  // the outline band dominates the whole region's spread
+  EXPECT_NEAR(m.planes[0].interior_std_m, 0.001, 0.0002);
+  EXPECT_LT(m.planes[0].interior_pixels, m.planes[0].estimated_pixels);
+}
+
 TEST(EvaluateDepth, RejectsMapsOfDifferentSizes) {
   EXPECT_THROW(EvaluateDepth(cv::Mat(10, 10, CV_32F), cv::Mat(10, 11, CV_32F), SmallCamera()),
                std::invalid_argument);

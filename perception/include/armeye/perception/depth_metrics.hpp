@@ -23,6 +23,12 @@ struct PlanarRegionStats {
   double mean_depth_m = 0.0;  ///< ground-truth mean depth of the region
   double std_m = 0.0;  ///< RMS distance of the estimated points from the plane fitted to them
   double rms_to_gt_plane_m = 0.0;  ///< RMS distance of the estimated points from the true plane
+  /// The same spread over the region's interior only: estimated pixels at least
+  /// DepthEvalOptions::plane_interior_margin_px from any pixel outside the region (object
+  /// outlines, other surfaces), so that it measures the surface's noise and std_m the noise plus
+  /// how well the outlines of what stands on it are placed.
+  int interior_pixels = 0;
+  double interior_std_m = 0.0;
 };
 
 struct DepthMetrics {
@@ -47,6 +53,8 @@ struct DepthEvalOptions {
   /// A gt point belongs to a plane when within max(plane_tolerance_m, plane_tolerance_rel * z).
   double plane_tolerance_m = 0.002;
   double plane_tolerance_rel = 0.004;
+  /// Width of the band along a region's outline left out of PlanarRegionStats::interior_std_m.
+  int plane_interior_margin_px = 5;
   bool IsValid(std::string* error) const;
 };
 
