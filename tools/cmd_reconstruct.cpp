@@ -25,6 +25,7 @@ struct ReconstructOptions {
   int max_views = DepthOptions{}.max_views;
   double sgm_p1 = DepthOptions{}.sgm_p1;
   double sgm_p2 = DepthOptions{}.sgm_p2;
+  double min_confidence = DepthOptions{}.min_confidence;
   bool json = false;
 };
 
@@ -56,6 +57,9 @@ void SetupReconstruct(CLI::App& app, Run& run) {
   app.add_option("--max-views", opt->max_views, "fast: other views matched (0 = all)");
   app.add_option("--sgm-p1", opt->sgm_p1, "fast: SGM penalty for one-plane steps (census bits)");
   app.add_option("--sgm-p2", opt->sgm_p2, "fast: SGM penalty for larger jumps (census bits)");
+  app.add_option("--min-confidence", opt->min_confidence,
+                 "fast: drop estimates whose confidence is below this (0..1; untextured guesses, "
+                 "e.g. projector shadows, are at 0.1-0.4)");
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(
       "Writes depth.png (uint16 in the scan's depth_unit_m, 0 = none), confidence.png (8-bit, "
@@ -70,6 +74,7 @@ void SetupReconstruct(CLI::App& app, Run& run) {
     o.max_views = opt->max_views;
     o.sgm_p1 = opt->sgm_p1;
     o.sgm_p2 = opt->sgm_p2;
+    o.min_confidence = opt->min_confidence;
     std::string why;
     if (!o.IsValid(&why)) throw std::runtime_error("reconstruct: " + why);
     DepthResult r;
