@@ -1,7 +1,8 @@
 // The default depth method: multi-view plane sweep over inverse depth with the known poses,
 // census costs fused over the best k views, 8-path semi-global aggregation on the coarsest level,
 // parabola sub-plane refinement, coarse-to-fine band refinement, a left-right check for two-view
-// scans, speckle removal and background-side hole filling.
+// scans, speckle removal and background-side hole filling, full-resolution edge resolution and
+// sub-pixel refinement on normalised intensities.
 #include <algorithm>
 #include <array>
 #include <cmath>

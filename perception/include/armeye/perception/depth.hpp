@@ -9,9 +9,11 @@
 //   depth range comes from sparse tracked features (or the options), census matching costs of every
 //   other view are fused per depth hypothesis by the mean of the best k views (occlusions), the
 //   fused cost volume is aggregated semi-globally along 8 paths, the winner is refined to sub-plane
-//   precision by a parabola, then coarse-to-fine refined on the finer pyramid levels; a two-view
-//   scan gets a left-right consistency check. Confidence comes from the uniqueness and curvature of
-//   the cost curve; small holes are filled from the background side.
+//   precision by a parabola, then coarse-to-fine refined on the finer pyramid levels, depth edges
+//   re-decided at full resolution (against the nearer surface spreading over the farther one) and
+//   the result refined to sub-pixel there; a two-view scan gets a left-right consistency check.
+//   Confidence comes from the uniqueness and curvature of the cost curve; small holes are filled
+//   from the background side.
 // - kThesis: the thesis' recipe, kept faithful as the reference the default is measured against:
 //   TV-L1 optical flow (Zach et al. 2007, OpenCV DualTVL1) from the reference to every other frame,
 //   every pixel triangulated at the closest approach of its two rays (eqs. 2.2-2.5, near-parallel
