@@ -48,13 +48,19 @@ cv::Mat RidgeDepth(const PinholeCamera& cam, int crease) {
   return d;
 }
 
-TEST(HoughNormals, KeepTheCreaseSharpWhereLeastSquaresBlurIt) {
+/// The 64x48 camera of these tests (fx = fy = 300 px, centred).
+PinholeCamera SmallCamera() {
   PinholeCamera cam;
   cam.width = 64;
   cam.height = 48;
   cam.fx = cam.fy = 300;
   cam.cx = 31.5;
   cam.cy = 23.5;
+  return cam;
+}
+
+TEST(HoughNormals, KeepTheCreaseSharpWhereLeastSquaresBlurIt) {
+  const PinholeCamera cam = SmallCamera();
   const int crease = 32;
   const cv::Mat depth = RidgeDepth(cam, crease);
   const cv::Mat pts = DepthToPointsCamera(depth, cam);
@@ -81,12 +87,7 @@ TEST(HoughNormals, KeepTheCreaseSharpWhereLeastSquaresBlurIt) {
 }
 
 TEST(HoughNormals, GiveEachPixelTheSameNormalWhateverTheMask) {
-  PinholeCamera cam;
-  cam.width = 64;
-  cam.height = 48;
-  cam.fx = cam.fy = 300;
-  cam.cx = 31.5;
-  cam.cy = 23.5;
+  const PinholeCamera cam = SmallCamera();
   const cv::Mat pts = DepthToPointsCamera(RidgeDepth(cam, 32), cam);
   const cv::Mat all = HoughNormals(pts, {});
   cv::Mat mask(pts.size(), CV_8U, cv::Scalar(0));
