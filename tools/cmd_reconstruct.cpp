@@ -88,9 +88,7 @@ void SetupReconstruct(CLI::App& app, Run& run) {
     std::filesystem::create_directories(out, ec);
     if (ec) throw std::runtime_error(out.string() + ": cannot create the folder: " + ec.message());
     WriteDepthPng(out / "depth.png", r.depth_m, scan.depth_unit_m);
-    cv::Mat conf8;
-    r.confidence.convertTo(conf8, CV_8U, 255.0);
-    WriteImage(out / "confidence.png", conf8);
+    WriteConfidencePng(out / "confidence.png", r.confidence);
     const cv::Mat colour = scan.camera.UndistortImage(scan.ref().image);
     WritePly(out / "cloud.ply", OrganizedToCloud(r.points_base, colour));
     WriteImage(out / "depth_color.png", ColorizeDepth(r.depth_m));

@@ -321,11 +321,7 @@ class StandardProcessing : public ProcessingStep {
     if (cv::countNonZero(valid) == 0) return Status::Error("depth: no valid pixels");
     WriteDepthPng(out_dir / "depth.png", depth_m, scan.depth_unit_m);
     WriteImage(out_dir / "depth_color.png", ColorizeDepth(depth_m));
-    if (!depth.confidence.empty()) {
-      cv::Mat confidence8;
-      depth.confidence.convertTo(confidence8, CV_8U, 255.0);
-      WriteImage(out_dir / "confidence.png", confidence8);
-    }
+    if (!depth.confidence.empty()) WriteConfidencePng(out_dir / "confidence.png", depth.confidence);
     const cv::Mat points = DepthToPointsBase(depth_m, camera, scan.ref().T_base_camera);
     out->reconstruction_s = Since(t0);
     if (cancel) return Status::Error("cancelled after reconstruction");

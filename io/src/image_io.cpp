@@ -61,6 +61,12 @@ void WriteDepthPng(const std::filesystem::path& path, const cv::Mat& depth_m, do
   WriteImage(path, DepthToU16(depth_m, unit_m));
 }
 
+void WriteConfidencePng(const std::filesystem::path& path, const cv::Mat& confidence) {
+  cv::Mat confidence8;
+  confidence.convertTo(confidence8, CV_8U, 255.0);  // saturating
+  WriteImage(path, confidence8);
+}
+
 cv::Mat ReadImage8(const std::filesystem::path& path) {
   cv::Mat m = ReadRaw(path);
   if (m.depth() != CV_8U) throw Error(path, "image must be 8-bit");

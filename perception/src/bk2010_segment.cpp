@@ -25,7 +25,6 @@ namespace {
 
 constexpr int kObject = 0, kPlane = 1, kBackground = 2;
 constexpr float kHard = 1000.0f;
-constexpr float kEdgeLength[4] = {1.0f, 1.41421356f, 1.0f, 1.41421356f};
 
 struct Plane {
   Eigen::Vector3d n = Eigen::Vector3d::UnitZ();  // unit normal, n . p + d = 0
@@ -148,7 +147,7 @@ cv::Mat SegmentBk2010(const Window& w, const OneClickOptions& o,
         if (nx < 0 || ny < 0 || nx >= ws.width || ny >= ws.height) continue;
         wgt[static_cast<std::size_t>(y * ws.width + x) * 4 + static_cast<std::size_t>(c)] =
             static_cast<float>(o.bk_smoothness * std::exp(-cdiff2(x, y, nx, ny) / beta) /
-                               kEdgeLength[c]);
+                               segment_detail::kEdgeLengthPx[c]);
       }
     }
   }

@@ -580,29 +580,26 @@ void ResolveEdges(const SubpixelInputs& in, double h, int best_k, bool along_row
   if (cv::countNonZero(edge) == 0) return;
   cv::Mat support;
   cv::dilate(edge, support, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
-  const std::array<float, 1> offsets = {0.0f};
   cv::Mat best_cost(rho->size(), CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
   cv::Mat best_rho = rho->clone();
   const std::array<const cv::Mat*, 3> candidates = {rho, &lo, &hi};
   for (std::size_t ci = 0; ci < candidates.size(); ++ci) {
-    const cv::Mat* candidate = candidates[ci];
+    const cv::Mat& candidate = *candidates[ci];
     const float factor = ci == 0 ? 1.0f : kEdgeMargin;
     std::array<cv::Mat, 1> cost;
-    PixelCosts<1>(in, *candidate, offsets, best_k, support, &cost);
-    for (std::size_t k = 0; k < cost.size(); ++k) {
-      cv::boxFilter(cost[k], cost[k], CV_32F, cv::Size(5, 5));
-      for (int y = 0; y < rho->rows; ++y) {
-        const std::uint8_t* e = edge.ptr<std::uint8_t>(y);
-        const float* c = cost[k].ptr<float>(y);
-        const float* r = candidate->ptr<float>(y);
-        float* bc = best_cost.ptr<float>(y);
-        float* br = best_rho.ptr<float>(y);
-        for (int x = 0; x < rho->cols; ++x)
-          if (e[x] && c[x] < bc[x] * factor) {
-            bc[x] = c[x];
-            br[x] = r[x] + offsets[k];
-          }
-      }
+    PixelCosts<1>(in, candidate, {0.0f}, best_k, support, &cost);
+    cv::boxFilter(cost[0], cost[0], CV_32F, cv::Size(5, 5));
+    for (int y = 0; y < rho->rows; ++y) {
+      const std::uint8_t* e = edge.ptr<std::uint8_t>(y);
+      const float* c = cost[0].ptr<float>(y);
+      const float* r = candidate.ptr<float>(y);
+      float* bc = best_cost.ptr<float>(y);
+      float* br = best_rho.ptr<float>(y);
+      for (int x = 0; x < rho->cols; ++x)
+        if (e[x] && c[x] < bc[x] * factor) {
+          bc[x] = c[x];
+          br[x] = r[x];
+        }
     }
   }
   *rho = best_rho;

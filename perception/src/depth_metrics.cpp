@@ -30,6 +30,13 @@ bool FitPlane(const std::vector<Eigen::Vector3d>& pts, Eigen::Vector3d* n, doubl
   return true;
 }
 
+/// RMS distance of points from the plane n.p + d = 0 (non-empty points).
+double RmsToPlane(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& n, double d) {
+  double se = 0.0;
+  for (const auto& p : pts) se += std::pow(n.dot(p) + d, 2);
+  return std::sqrt(se / static_cast<double>(pts.size()));
+}
+
 /// RANSAC plane on points with a per-point tolerance; returns the inlier flags of the best.
 std::vector<char> RansacPlane(const std::vector<Eigen::Vector3d>& pts,
                               const std::vector<double>& tol, std::mt19937* rng) {
@@ -178,20 +185,12 @@ DepthMetrics EvaluateDepth(const cv::Mat& depth_m, const cv::Mat& gt_depth_m,
     double d_gt, d_est;
     FitPlane(gt_in, &n_gt, &d_gt);
     if (FitPlane(est_in, &n_est, &d_est)) {
-      double se = 0.0, sg = 0.0;
-      for (const auto& p : est_in) {
-        se += std::pow(n_est.dot(p) + d_est, 2);
-        sg += std::pow(n_gt.dot(p) + d_gt, 2);
-      }
-      s.std_m = std::sqrt(se / static_cast<double>(est_in.size()));
-      s.rms_to_gt_plane_m = std::sqrt(sg / static_cast<double>(est_in.size()));
+      s.std_m = RmsToPlane(est_in, n_est, d_est);
+      s.rms_to_gt_plane_m = RmsToPlane(est_in, n_gt, d_gt);
     }
     s.interior_pixels = static_cast<int>(est_interior.size());
-    if (FitPlane(est_interior, &n_est, &d_est)) {
-      double se = 0.0;
-      for (const auto& p : est_interior) se += std::pow(n_est.dot(p) + d_est, 2);
-      s.interior_std_m = std::sqrt(se / static_cast<double>(est_interior.size()));
-    }
+    if (FitPlane(est_interior, &n_est, &d_est))
+      s.interior_std_m = RmsToPlane(est_interior, n_est, d_est);
     m.planes.push_back(s);
     pts = std::move(rest_pts);
     tol = std::move(rest_tol);

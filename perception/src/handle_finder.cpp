@@ -65,14 +65,15 @@ Eigen::Vector2d ViewDirection(const std::vector<Eigen::Vector2f>& xy,
 /// differences p(c) - (p(c - k) + p(c + k)) / 2 along image rows, which vanish on a plane (up to
 /// perspective spacing), divided by sqrt(1.5) for independent noise. Points whose confidence is
 /// below min_confidence (when given) are skipped. 0 when fewer than 100 triples exist.
+/// `scratch` holds the differences (HandleFinder keeps it across calls).
 double LocalNoiseAlongView(const cv::Mat& points, const cv::Mat& confidence, float min_confidence,
-                           const Eigen::Vector2d& view_xy) {
+                           const Eigen::Vector2d& view_xy, std::vector<float>* scratch) {
   constexpr int kStep = 8;
   if (points.cols <= 2 * kStep || !(view_xy.norm() > 0)) return 0.0;
   const Eigen::Vector2d v = view_xy.normalized();
   const float vx = static_cast<float>(v.x()), vy = static_cast<float>(v.y());
-  std::vector<float> e;
-  e.reserve(static_cast<std::size_t>(points.rows / 2) * static_cast<std::size_t>(points.cols / 2));
+  std::vector<float>& e = *scratch;
+  e.clear();
   for (int r = 0; r < points.rows; r += 2) {
     const cv::Vec3f* p = points.ptr<cv::Vec3f>(r);
     const float* cf = confidence.empty() ? nullptr : confidence.ptr<float>(r);
@@ -244,15 +245,15 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
   const Eigen::Vector2d view = ViewDirection(*fit, camera_position_base_m);
   DoorLineOptions door = options.door;
   if (options.score_noise_sigmas > 0.0 && door.truncated_quadratic_score) {
-    const double noise_m = LocalNoiseAlongView(
-        points_base_m, confidence, static_cast<float>(options.min_door_fit_confidence), view);
+    const double noise_m = LocalNoiseAlongView(points_base_m, confidence,
+                                               static_cast<float>(options.min_door_fit_confidence),
+                                               view, &noise_scratch_);
     result.confidence.local_noise_m = noise_m;
     door.score_threshold_m = std::clamp(options.score_noise_sigmas * noise_m,
-                                        std::min(door.score_threshold_m, door.inlier_threshold_m),
+                                        std::min(door.ScoreThresholdM(), door.inlier_threshold_m),
                                         door.inlier_threshold_m);
   }
-  result.confidence.score_threshold_m =
-      door.score_threshold_m > 0.0 ? door.score_threshold_m : door.inlier_threshold_m;
+  result.confidence.score_threshold_m = door.ScoreThresholdM();
   bool have_line = FitDoorLine(*fit, door, &line, view);
   // The door is the farthest structure facing the camera: refit behind the line while enough
   // points lie there.

@@ -103,8 +103,7 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
   auto x = [xy](std::size_t i) { return xy[2 * i]; };
   auto y = [xy](std::size_t i) { return xy[2 * i + 1]; };
   const float t = static_cast<float>(options.inlier_threshold_m);
-  const float s =
-      options.score_threshold_m > 0.0 ? static_cast<float>(options.score_threshold_m) : t;
+  const float s = static_cast<float>(options.ScoreThresholdM());
   std::mt19937_64 rng(options.seed);
   std::uniform_int_distribution<std::size_t> pick(0, n - 1);
 

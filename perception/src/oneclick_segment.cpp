@@ -572,9 +572,6 @@ struct Ch4Cut {
   double energy = 0;
 };
 
-// |q_i - q_j| of the n-links in directions 4..7 of maxflow_grid.hpp.
-constexpr float kEdgeLengthPx[4] = {1.0f, 1.41421356f, 1.0f, 1.41421356f};
-
 // One cut on the active box (eq. 4.1 with the pairwise term of eq. 4.4 and the learned metric),
 // built straight into `graph` (reused across iterations); the mask comes back window-sized. The
 // energy is the max-flow value plus the unaries' common part min(cost_object, cost_background)
@@ -611,37 +608,15 @@ Ch4Cut CutCh4(const Ch4Scene& s, const Ch4Models& models, const Ch4Metric& metri
         if (t == 255) continue;  // both ends hard background (or off the box): never cut
         const Eigen::Map<const Eigen::Vector4f> r(&s.edge_rho[e][0]);
         const float d2 = r.dot(L[t] * r);  // dist^2 of eq. 4.4 (eq. 4.9 squared)
-        g.AddSymmetric(i, 4 + c, std::exp(-d2 * inv_nu) / kEdgeLengthPx[c] * inv_t);
+        g.AddSymmetric(i, 4 + c, std::exp(-d2 * inv_nu) / segment_detail::kEdgeLengthPx[c] * inv_t);
       }
     }
   }
-  float kmax = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const float* a = &g.arc_cap[i * 8];
-    kmax = std::max(kmax, a[0] + a[1] + a[2] + a[3] + a[4] + a[5] + a[6] + a[7]);
-  }
-  const float K = 1.0f + kmax;
-  double common = 0;
-  for (int y = 0; y < H; ++y) {
-    const std::uint8_t* nv = never.ptr<std::uint8_t>(y + act.y) + act.x;
-    const std::uint8_t* ho =
-        hard_object.empty() ? nullptr : hard_object.ptr<std::uint8_t>(y + act.y) + act.x;
-    const float* co = models.cost_object.ptr<float>(y);
-    const float* cb = models.cost_background.ptr<float>(y);
-    for (int x = 0; x < W; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y * W + x);
-      if (ho && ho[x]) {
-        g.source_cap[i] = K;
-      } else if (nv[x]) {
-        g.sink_cap[i] = K;
-      } else {
-        const float m = std::min(co[x], cb[x]);
-        g.source_cap[i] = cb[x] - m;  // paid when the pixel ends on the background side
-        g.sink_cap[i] = co[x] - m;    // paid when it ends on the object side
-        common += m;
-      }
-    }
-  }
+  cv::Mat hard(H, W, CV_8U, cv::Scalar(0));
+  hard.setTo(2, never(act));
+  if (!hard_object.empty()) hard.setTo(1, hard_object(act));
+  const double common =
+      segment_detail::SetTerminalLinks(hard, models.cost_object, models.cost_background, &g);
   Ch4Cut cut;
   cut.energy = solver->Solve(g) + common;
   const auto& side = solver->SourceSide();

@@ -11,8 +11,6 @@ namespace armeye {
 namespace segment_detail {
 namespace {
 
-constexpr float kEdgeLength[4] = {1.0f, 1.41421356f, 1.0f, 1.41421356f};  // directions 4..7
-
 // Floors on the diagonal of S_rho (units of each rho component squared): an appearance step of 1
 // (8-bit units), a texture step of 0.01, 1 mm of depth and a curvature of 0.005, so a cue that is
 // constant inside the seeds does not make S_rho singular.
@@ -207,11 +205,19 @@ GridGraph8<float> ObjectProblem::BuildGraph(double T, double nu) const {
         const int nx = x + kGridDx[k], ny = y + kGridDy[k];
         if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
         const float wgt =
-            std::exp(-d[x][c] * inv_nu) / segment_detail::kEdgeLength[c] * inv_t;  // eq. 3.30
+            std::exp(-d[x][c] * inv_nu) / segment_detail::kEdgeLengthPx[c] * inv_t;  // eq. 3.30
         g.AddSymmetric(i, k, wgt);
       }
     }
   }
+  segment_detail::SetTerminalLinks(hard, cost_object, cost_background, &g);
+  return g;
+}
+
+double segment_detail::SetTerminalLinks(const cv::Mat& hard, const cv::Mat& cost_object,
+                                        const cv::Mat& cost_background, GridGraph8<float>* graph) {
+  GridGraph8<float>& g = *graph;
+  const int w = g.width, h = g.height;
   float kmax = 0;
   for (int i = 0; i < w * h; ++i) {
     float s = 0;
@@ -219,6 +225,7 @@ GridGraph8<float> ObjectProblem::BuildGraph(double T, double nu) const {
     kmax = std::max(kmax, s);
   }
   const float K = 1.0f + kmax;
+  double common = 0;
   for (int y = 0; y < h; ++y) {
     const std::uint8_t* hd = hard.ptr<std::uint8_t>(y);
     const float* co = cost_object.ptr<float>(y);
@@ -233,10 +240,11 @@ GridGraph8<float> ObjectProblem::BuildGraph(double T, double nu) const {
         const float m = std::min(co[x], cb[x]);
         g.source_cap[i] = cb[x] - m;  // paid when the pixel ends on the background side
         g.sink_cap[i] = co[x] - m;    // paid when it ends on the object side
+        common += m;
       }
     }
   }
-  return g;
+  return common;
 }
 
 double ObjectProblem::Energy(const cv::Mat& object_mask, double T, double nu) const {
@@ -258,7 +266,7 @@ double ObjectProblem::Energy(const cv::Mat& object_mask, double T, double nu) co
         const int nx = x + kGridDx[k], ny = y + kGridDy[k];
         if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
         if ((m[x] != 0) != (object_mask.at<std::uint8_t>(ny, nx) != 0)) {
-          e_pair += std::exp(-d[x][c] / nu) / segment_detail::kEdgeLength[c];
+          e_pair += std::exp(-d[x][c] / nu) / segment_detail::kEdgeLengthPx[c];
         }
       }
     }

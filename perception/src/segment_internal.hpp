@@ -74,6 +74,18 @@ void ComputeTextureFeature(const cv::Mat& image, const SegmentParams& params,
 /// PCA box of points (extents from the 1st to the 99th percentile along each axis).
 OrientedBox PcaBox(const std::vector<Eigen::Vector3d>& points);
 
+/// |q_i - q_j| of the n-links in directions 4..7 of maxflow_grid.hpp (eqs. 3.30, 4.4).
+inline constexpr float kEdgeLengthPx[4] = {1.0f, 1.41421356f, 1.0f, 1.41421356f};
+
+/// The t-links of eq. 3.34 (source = object) once the n-links are in `g`: a free pixel (hard 0)
+/// gets cost_background - m to the source and cost_object - m to the sink, m = min of the two;
+/// hard 1 (object) / 2 (background) gets K = 1 + the largest sum of a pixel's n-links on its
+/// side, which no cut can pay. hard, cost_object, cost_background: g's size (CV_8U, CV_32F).
+/// Returns the sum of the free pixels' m: the part of the energy every labelling pays, so the
+/// energy of the cut is the max-flow value plus it.
+double SetTerminalLinks(const cv::Mat& hard, const cv::Mat& cost_object,
+                        const cv::Mat& cost_background, GridGraph8<float>* g);
+
 /// Models, hard constraints and pairwise distances of one seed (3.4, 3.5).
 ObjectProblem BuildObjectProblem(const SceneFeatures& features, const SeedResult& seeds,
                                  int seed_id, const SegmentParams& params);

@@ -15,6 +15,10 @@ cv::Mat ReadDepthPng(const std::filesystem::path& path, double unit_m);
 /// CV_32F metres -> uint16 PNG in unit_m; NaN, <= 0 and values beyond 65535 units -> 0.
 void WriteDepthPng(const std::filesystem::path& path, const cv::Mat& depth_m, double unit_m);
 
+/// A per-pixel confidence in [0, 1] (CV_32F) -> 8-bit PNG, 255 = 1 (as `armeye reconstruct`
+/// writes confidence.png).
+void WriteConfidencePng(const std::filesystem::path& path, const cv::Mat& confidence);
+
 /// CV_32F metres -> CV_16U in unit_m with the same rules as WriteDepthPng.
 cv::Mat DepthToU16(const cv::Mat& depth_m, double unit_m);
 

@@ -198,6 +198,7 @@ class HandleFinder {
   std::vector<int> queue_;
   std::vector<char> flags_;
   std::vector<Eigen::Vector3f> handle_points_;
+  std::vector<float> noise_scratch_;
   MeanShiftResult mean_shift_;
   cv::Mat component_ids_, handle_pixels_;
   std::vector<ComponentStats> stats_;

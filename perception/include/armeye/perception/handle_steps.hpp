@@ -45,6 +45,10 @@ struct DoorLineOptions {
   /// (1 % apart on the door suite's partial-lever-lock-wood from exact depth); at s = t / 2 the
   /// door wins by 60 %. Inlier counts (eq. A.1's w) and the refinement still use t.
   double score_threshold_m = 0.005;
+  /// The truncation s in effect: score_threshold_m, or t when it is 0.
+  double ScoreThresholdM() const {
+    return score_threshold_m > 0.0 ? score_threshold_m : inlier_threshold_m;
+  }
   /// At least this many samples whatever eq. A.1 says (it says 6 for w = 0.8, too few to sample
   /// two door points when a frame competes), and samples are scored on at most score_points
   /// evenly strided points (0 = all); the refinement uses all points.
