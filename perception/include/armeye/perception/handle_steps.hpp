@@ -42,8 +42,9 @@ struct DoorLineOptions {
   bool truncated_quadratic_score = true;
   /// The truncation s of that score, min(r_i^2, s^2) (0 = t). Tighter than t: at s = t a line
   /// tilted 7 degrees through a door and a frame 2 cm proud of it scores as well as the door
-  /// (1 % apart on the door suite's partial-lever-lock-wood from exact depth); at s = t / 2 the
-  /// door wins by 60 %. Inlier counts (eq. A.1's w) and the refinement still use t.
+  /// (the door suite's partial-lever-lock-wood from exact depth); at s = t / 2 the door wins
+  /// (test FitDoorLine.KeepsTheDoorWhenATiltedLineAlsoCatchesAFrameTwoCentimetresProud). Inlier
+  /// counts (eq. A.1's w) and the refinement still use t.
   double score_threshold_m = 0.005;
   /// The truncation s in effect: score_threshold_m, or t when it is 0.
   double ScoreThresholdM() const {
