@@ -24,6 +24,7 @@ daemon:
     handle: thesis                 # thesis | ground_truth
     objects: ch3                   # ch3 (thesis chapter 3 segmentation) | ground_truth
     segment_params: segment_params.yaml   # ch3 parameters (armeye learn writes this format)
+    oneclick_params: oneclick_params.yaml # OBJECT_AT_PIXEL's ch4 / bk2010 parameters
 dds:
   frame_id: base_link
   joint_states_rate_hz: 50

@@ -33,18 +33,18 @@ struct SuiteOptions {
   std::string depth = "reconstruct";
   std::string split = "all";
   std::string params;
+  std::string oneclick_params;
   std::string only;
   std::vector<std::string> ch4_set;  // name=value overrides of OneClickOptions
   bool json = false;
 };
 
-// --ch4-set name=value: the chapter-4 parameters one tunes on the training split.
+// --ch4-set name=value: one key of oneclick_params.yaml (SetOneClickOption), over the file's.
 void ApplyOneClickSetting(const std::string& kv, OneClickOptions* o) {
   const auto eq = kv.find('=');
   if (eq == std::string::npos) {
     throw std::runtime_error("eval segment-suite: --ch4-set '" + kv + "': expected name=value");
   }
-  const std::string name = kv.substr(0, eq);
   double v = 0;
   try {
     std::size_t used = 0;
@@ -53,32 +53,10 @@ void ApplyOneClickSetting(const std::string& kv, OneClickOptions* o) {
   } catch (const std::exception&) {
     throw std::runtime_error("eval segment-suite: --ch4-set '" + kv + "': value is not a number");
   }
-  if (name == "T") {
-    o->T = v;
-  } else if (name == "nu") {
-    o->nu = v;
-  } else if (name == "k_max") {
-    o->ellipsoid.k_max = v;
-  } else if (name == "ellipsoid_weight") {
-    o->ellipsoid_weight = v;
-  } else if (name == "ellipsoid_min_sigma_fraction") {
-    o->ellipsoid_min_sigma_fraction = v;
-  } else if (name == "background_window_px") {
-    o->background_window_px = static_cast<int>(v);
-  } else if (name == "max_iterations") {
-    o->max_iterations = static_cast<int>(v);
-  } else if (name == "background_inner_m") {
-    o->background_inner_m = v;
-  } else if (name == "dml_background_share") {
-    o->dml_background_share = v;
-  } else if (name == "object_seed_radius_m") {
-    o->object_seed_radius_m = v;
-  } else {
-    throw std::runtime_error("eval segment-suite: --ch4-set: unknown parameter '" + name +
-                             "' (T, nu, k_max, ellipsoid_weight, ellipsoid_min_sigma_fraction, "
-                             "background_window_px, max_iterations, background_inner_m, "
-                             "object_seed_radius_m, dml_background_share)");
-  }
+  std::string error;
+  if (!SetOneClickOption(o, kv.substr(0, eq), v, &error))
+    throw std::runtime_error("eval segment-suite: --ch4-set: " + error +
+                             " (configs/oneclick_params.yaml lists the keys)");
 }
 
 struct Series {
@@ -142,12 +120,13 @@ int RunSuite(const SuiteOptions& opt) {
   if (methods.empty()) throw std::runtime_error("eval segment-suite: --methods is empty");
   {
     // Check the overrides before any output.
-    OneClickOptions check;
+    OneClickOptions check = ReadOneClickOptionsFile(opt.oneclick_params);
     for (const std::string& kv : opt.ch4_set) ApplyOneClickSetting(kv, &check);
     std::string bad;
     if (!check.IsValid(&bad)) throw std::runtime_error("eval segment-suite: --ch4-set: " + bad);
   }
   const SegmentParams ch3 = ReadSegmentParamsFile(opt.params);
+  const OneClickOptions from_file = ReadOneClickOptionsFile(opt.oneclick_params);
   std::vector<fs::path> scans;
   for (const auto& e : fs::directory_iterator(opt.suite)) {
     if (e.is_directory() && fs::exists(e.path() / "scan.yaml")) scans.push_back(e.path());
@@ -210,7 +189,7 @@ int RunSuite(const SuiteOptions& opt) {
                   << (std::to_string(seed.x) + "," + std::to_string(seed.y));
       }
       for (std::size_t mi = 0; mi < methods.size(); ++mi) {
-        OneClickOptions oc;
+        OneClickOptions oc = from_file;
         oc.method = methods[mi];
         oc.ch3 = ch3;
         for (const std::string& kv : opt.ch4_set) ApplyOneClickSetting(kv, &oc);
@@ -357,8 +336,11 @@ void SetupEvalSegmentSuite(CLI::App& app, Run& run) {
       ->check(CLI::IsMember({"all", "train", "test"}));
   app.add_option("--params", opt->params, "params.yaml of the chapter-3 energy");
   app.add_option("--only", opt->only, "Only the scans with these folder names (comma list)");
+  app.add_option("--oneclick-params", opt->oneclick_params,
+                 "oneclick_params.yaml of ch4 and bk2010 (default: the built-in defaults)");
   app.add_option("--ch4-set", opt->ch4_set,
-                 "name=value: override a chapter-4 parameter (repeatable; tune on --split train)");
+                 "key=value: override one key of oneclick_params.yaml (repeatable; tune on --split "
+                 "train)");
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(
       "Every object is segmented once per method from one click at its innermost pixel; an empty "

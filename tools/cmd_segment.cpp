@@ -30,6 +30,7 @@ struct SegmentCliOptions {
   std::string depth;
   bool gt_depth = false;
   std::string params;
+  std::string oneclick_params;
   std::string rgb;
   std::string depth_mm;
   std::string camera;
@@ -241,6 +242,9 @@ void SetupSegment(CLI::App& app, Run& run) {
                  "Reference depth PNG in the scan's depth_unit_m (default: reconstruct, fast)");
   app.add_flag("--gt-depth", opt->gt_depth, "Use the scan's ground-truth reference depth");
   app.add_option("--params", opt->params, "Parameters (params.yaml from armeye learn)");
+  app.add_option("--oneclick-params", opt->oneclick_params,
+                 "One-click mode: parameters of ch4 and bk2010 (configs/oneclick_params.yaml lists "
+                 "every key)");
   app.add_option("--rgb", opt->rgb, "RGB-D mode: colour image (no scan)");
   app.add_option("--depth-mm", opt->depth_mm, "RGB-D mode: registered uint16 depth in mm");
   app.add_option("--camera", opt->camera, "RGB-D mode: camera.yaml (width height fx fy cx cy)");
@@ -265,6 +269,9 @@ void SetupSegment(CLI::App& app, Run& run) {
   run = [opt] {
     // A malformed seed fails before any depth is reconstructed.
     const cv::Point seed = opt->seed.empty() ? cv::Point(-1, -1) : ParseSeed(opt->seed);
+    if (!opt->oneclick_params.empty() && opt->seed.empty())
+      throw std::runtime_error("--oneclick-params: needs --seed U,V (one-click mode)");
+    OneClickOptions oc = ReadOneClickOptionsFile(opt->oneclick_params);
     const SegmentParams params = ReadSegmentParamsFile(opt->params);
     SegmentInput in;
     std::string source, depth_source, name;
@@ -315,7 +322,6 @@ void SetupSegment(CLI::App& app, Run& run) {
       }
     }
     if (!opt->seed.empty()) {
-      OneClickOptions oc;
       oc.ch3 = params;
       ParseOneClickMethod(opt->method, &oc.method);
       const OneClickResult r = SegmentAtPixel(in, seed.x, seed.y, oc);

@@ -6,6 +6,7 @@
 
 namespace armeye::cli {
 
+using armeye::ReadOneClickOptionsFile;
 using armeye::ReadSegmentParamsFile;
 
 }  // namespace armeye::cli

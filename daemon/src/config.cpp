@@ -155,6 +155,9 @@ DaemonConfig LoadDaemonConfig(const std::filesystem::path& path,
     if (p.Get("segment_params", &params, "a path")) {
       c.processing.segment_params = Resolve(base, params);
     }
+    if (p.Get("oneclick_params", &params, "a path")) {
+      c.processing.oneclick_params = Resolve(base, params);
+    }
     p.RejectUnknown();
   }
   d.RejectUnknown();
@@ -259,6 +262,13 @@ std::vector<std::string> DaemonConfig::Problems(
       ReadSegmentParamsFile(processing.segment_params.string());
     } catch (const std::exception& e) {
       p.push_back(std::string("daemon.processing.segment_params: ") + e.what());
+    }
+  }
+  if (!processing.oneclick_params.empty()) {
+    try {
+      ReadOneClickOptionsFile(processing.oneclick_params.string());
+    } catch (const std::exception& e) {
+      p.push_back(std::string("daemon.processing.oneclick_params: ") + e.what());
     }
   }
   if (domain_id && (*domain_id < 0 || *domain_id > 232)) {

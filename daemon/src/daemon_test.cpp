@@ -136,7 +136,7 @@ TEST(DaemonConfig, RobotSourceNeedsTheRobotArmARobotAndValidViews) {
                          "      objects: {target: {position_m: [1, 2]}, colour: red}\n"
                          "      pixel: {}\n"
                          "  processing: {objects_depth: magic, object_at_pixel: magic, "
-                         "segment_params: nowhere.yaml}\n";
+                         "segment_params: nowhere.yaml, oneclick_params: nowhere.yaml}\n";
   std::vector<std::string> problems;
   const DaemonConfig c = LoadDaemonConfig(file, &problems);
   for (const std::string& p : c.Problems(AvailableDepthMethods(), AvailableHandleMethods(),
@@ -160,6 +160,7 @@ TEST(DaemonConfig, RobotSourceNeedsTheRobotArmARobotAndValidViews) {
   EXPECT_TRUE(has("daemon.processing.objects_depth: 'magic' is not available")) << all;
   EXPECT_TRUE(has("daemon.processing.object_at_pixel: 'magic' is not available")) << all;
   EXPECT_TRUE(has("daemon.processing.segment_params: ")) << all;
+  EXPECT_TRUE(has("daemon.processing.oneclick_params: ")) << all;
 }
 
 /// configs/sim.yaml with in-process ideal joints (no drives process), paths made absolute.
@@ -259,6 +260,10 @@ TEST(DaemonConfig, ShippedDaemonYamlHasOnlyKnownWellTypedKeys) {
   EXPECT_EQ(c.arm.driver, "ideal");
   EXPECT_EQ(c.arm.joints.size(), 5u);
   EXPECT_EQ(c.queue_capacity, 4);
+  EXPECT_EQ(c.processing.oneclick_params.filename(), "oneclick_params.yaml");
+  const std::vector<std::string> late = c.Problems(AvailableDepthMethods(), AvailableHandleMethods(),
+                                                   AvailableObjectMethods(), AvailablePixelMethods());
+  EXPECT_TRUE(late.empty()) << late.front();
 }
 
 TEST(ScanStore, PrunesOldestScansBeyondTheBudgetButNeverTheNewest) {

@@ -250,7 +250,7 @@ const std::map<std::string, ObjectFactory>& PixelMethods() {
     for (OneClickMethod method :
          {OneClickMethod::kChapter4, OneClickMethod::kChapter3, OneClickMethod::kBk2010}) {
       methods[OneClickMethodName(method)] = [method](const ProcessingConfig& c) {
-        OneClickOptions o;
+        OneClickOptions o = ReadOneClickOptionsFile(c.oneclick_params.string());
         o.method = method;
         o.ch3 = ReadSegmentParamsFile(c.segment_params.string());
         return OneClickObject(o);

@@ -5,10 +5,12 @@
 #include <yaml-cpp/yaml.h>
 
 namespace armeye {
+namespace {
 
-SegmentParams ReadSegmentParamsFile(const std::string& path) {
-  SegmentParams p;
-  if (path.empty()) return p;
+// Reads a YAML map of key: number from `path` over `*values` with `set(values, key, v, &error)`,
+// then checks the whole with `values->IsValid`. Throws "<path>: <problem>".
+template <typename T, typename Set>
+void ReadKeyValueFile(const std::string& path, T* values, Set set) {
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
@@ -25,11 +27,24 @@ SegmentParams ReadSegmentParamsFile(const std::string& path) {
       throw std::runtime_error(path + ": " + key + ": not a number");
     }
     std::string error;
-    if (!SetSegmentParam(&p, key, v, &error)) throw std::runtime_error(path + ": " + error);
+    if (!set(values, key, v, &error)) throw std::runtime_error(path + ": " + error);
   }
   std::string error;
-  if (!p.IsValid(&error)) throw std::runtime_error(path + ": " + error);
+  if (!values->IsValid(&error)) throw std::runtime_error(path + ": " + error);
+}
+
+}  // namespace
+
+SegmentParams ReadSegmentParamsFile(const std::string& path) {
+  SegmentParams p;
+  if (!path.empty()) ReadKeyValueFile(path, &p, SetSegmentParam);
   return p;
+}
+
+OneClickOptions ReadOneClickOptionsFile(const std::string& path) {
+  OneClickOptions o;
+  if (!path.empty()) ReadKeyValueFile(path, &o, SetOneClickOption);
+  return o;
 }
 
 }  // namespace armeye

@@ -10,6 +10,7 @@
 #include "armeye/perception/segment_oneclick.hpp"
 #include "oneclick_internal.hpp"
 #include "oneclick_models.hpp"
+#include "param_table.hpp"
 #include "segment_internal.hpp"
 
 namespace armeye {
@@ -926,6 +927,75 @@ bool OneClickOptions::IsValid(std::string* error) const {
     return fail("bk2010: iterations >= 1, smoothness >= 0, plane sigma > 0, bins in [2, 64]");
   }
   return true;
+}
+
+namespace {
+
+// The keys of oneclick_params.yaml (SetOneClickOption).
+std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
+  return {
+      {"object_seed_radius_m", &o.object_seed_radius_m, nullptr, nullptr},
+      {"background_inner_m", &o.background_inner_m, nullptr, nullptr},
+      {"background_outer_m", &o.background_outer_m, nullptr, nullptr},
+      {"crop_margin_px", &o.crop_margin_px, nullptr, nullptr},
+      {"seed_search_px", nullptr, &o.seed_search_px, nullptr},
+      {"T", &o.T, nullptr, nullptr},
+      {"nu", &o.nu, nullptr, nullptr},
+      {"max_iterations", nullptr, &o.max_iterations, nullptr},
+      {"converged_fraction", &o.converged_fraction, nullptr, nullptr},
+      {"features_median_ksize", nullptr, &o.features.median_ksize, nullptr},
+      {"features_texture_smooth_sigma_px", &o.features.texture_smooth_sigma_px, nullptr, nullptr},
+      {"features_patch_norm_sigma_px", &o.features.patch_norm_sigma_px, nullptr, nullptr},
+      {"features_curvature_half_window_px", nullptr, &o.features.curvature_half_window_px,
+       nullptr},
+      {"features_curvature_min_points", nullptr, &o.features.curvature_min_points, nullptr},
+      {"texture_dims", nullptr, &o.texture_dims, nullptr},
+      {"texture_downsample", nullptr, &o.texture_downsample, nullptr},
+      {"depth_median_ksize", nullptr, &o.depth_median_ksize, nullptr},
+      {"normals_half_window_px", nullptr, &o.normals.half_window_px, nullptr},
+      {"normals_triangles", nullptr, &o.normals.triangles, nullptr},
+      {"normals_bins", nullptr, &o.normals.bins, nullptr},
+      {"normals_min_points", nullptr, &o.normals.min_points, nullptr},
+      {"normals_min_edge_fraction", &o.normals.min_edge_fraction, nullptr, nullptr},
+      {"kde_bins", nullptr, &o.kde_bins, nullptr},
+      {"kde_bandwidth_bins", &o.kde_bandwidth_bins, nullptr, nullptr},
+      {"kde_max_samples", nullptr, &o.kde_max_samples, nullptr},
+      {"ellipsoid_k_min", &o.ellipsoid.k_min, nullptr, nullptr},
+      {"ellipsoid_k_max", &o.ellipsoid.k_max, nullptr, nullptr},
+      {"ellipsoid_k_step", &o.ellipsoid.k_step, nullptr, nullptr},
+      {"ellipsoid_min_points", nullptr, &o.ellipsoid.min_points, nullptr},
+      {"ellipsoid_weight", &o.ellipsoid_weight, nullptr, nullptr},
+      {"ellipsoid_min_sigma_fraction", &o.ellipsoid_min_sigma_fraction, nullptr, nullptr},
+      {"max_feature_llr", &o.max_feature_llr, nullptr, nullptr},
+      {"background_window_px", nullptr, &o.background_window_px, nullptr},
+      {"dml_mu", &o.dml.mu, nullptr, nullptr},
+      {"dml_eta", &o.dml.eta, nullptr, nullptr},
+      {"dml_iterations", nullptr, &o.dml.iterations, nullptr},
+      {"dml_tolerance", &o.dml.tolerance, nullptr, nullptr},
+      {"dml_max_triplets", nullptr, &o.dml_max_triplets, nullptr},
+      {"dml_background_share", &o.dml_background_share, nullptr, nullptr},
+      {"collapse_fraction", &o.collapse_fraction, nullptr, nullptr},
+      {"spill_fraction", &o.spill_fraction, nullptr, nullptr},
+      {"growth_factor", &o.growth_factor, nullptr, nullptr},
+      {"growth_window", nullptr, &o.growth_window, nullptr},
+      {"bk_iterations", nullptr, &o.bk_iterations, nullptr},
+      {"bk_smoothness", &o.bk_smoothness, nullptr, nullptr},
+      {"bk_plane_sigma_m", &o.bk_plane_sigma_m, nullptr, nullptr},
+      {"bk_colour_bins", nullptr, &o.bk_colour_bins, nullptr},
+  };
+}
+
+}  // namespace
+
+bool SetOneClickOption(OneClickOptions* options, const std::string& key, double value,
+                       std::string* error) {
+  return param_detail::SetParam(Refs(*options), "one-click options", key, value, error);
+}
+
+std::vector<std::pair<std::string, double>> OneClickOptionsToKeyValues(
+    const OneClickOptions& options) {
+  OneClickOptions copy = options;
+  return param_detail::KeyValues(Refs(copy));
 }
 
 OneClickResult SegmentAtPixel(const SegmentInput& in, int u, int v, const OneClickOptions& o) {

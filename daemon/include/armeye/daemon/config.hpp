@@ -19,7 +19,8 @@
 //         objects: {scene: <scene.yaml>, target: {position_m: [x, y, z], look_at_m: [x, y, z]},
 //                   direction_base: [x, y, z], scene_placement: {position_m: [...], yaw_deg: a}}
 //     processing: {depth: fast, objects_depth: <depth method>, handle: thesis, objects: ch3,
-//                  object_at_pixel: ch4, segment_params: <params.yaml>}
+//                  object_at_pixel: ch4, segment_params: <params.yaml>,
+//                  oneclick_params: <oneclick_params.yaml>}
 //   dds:
 //     domain_id: 0                  # default: $ROS_DOMAIN_ID, else 0
 //     frame_id: base_link           # header.frame_id of everything 3-D
@@ -75,6 +76,8 @@ struct ProcessingConfig {
   std::string object_at_pixel = "ch4";
   std::string objects_depth;  ///< depth method of OBJECTS / OBJECT_AT_PIXEL; empty = depth
   std::filesystem::path segment_params;  ///< ch3 parameters (params.yaml); empty = defaults
+  /// OBJECT_AT_PIXEL's ch4 / bk2010 parameters (oneclick_params.yaml); empty = defaults
+  std::filesystem::path oneclick_params;
 };
 
 struct DaemonConfig {

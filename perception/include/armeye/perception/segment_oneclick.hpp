@@ -128,6 +128,19 @@ struct OneClickOptions {
   bool IsValid(std::string* error) const;
 };
 
+/// Sets one scalar of OneClickOptions by its parameter-file key (oneclick_params.yaml): the member
+/// names (`T`, `nu`, `max_iterations`, `object_seed_radius_m`, `bk_smoothness`, ...) and, for the
+/// nested options, `ellipsoid_k_max`, `dml_mu`, `normals_triangles`, `features_median_ksize` and
+/// the like (OneClickOptionsToKeyValues lists them all). `method` and `ch3` are not keys (the
+/// method is chosen per call; ch3 comes from params.yaml). Checks the number's kind only (finite,
+/// integral for int members); OneClickOptions::IsValid checks ranges. False with "one-click
+/// options: <key>: <problem>" or "unknown key" in *error (may be null).
+bool SetOneClickOption(OneClickOptions* options, const std::string& key, double value,
+                       std::string* error);
+/// Every key SetOneClickOption accepts with its value in `options`, in a fixed order.
+std::vector<std::pair<std::string, double>> OneClickOptionsToKeyValues(
+    const OneClickOptions& options);
+
 /// Why the iteration stopped and what the failure handling did.
 enum class OneClickOutcome {
   kConverged,          ///< labels stopped changing

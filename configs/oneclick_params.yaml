@@ -1,0 +1,61 @@
+# armeye one-click segmentation parameters (thesis chapter 4 and the bk2010 baseline):
+# `armeye segment --seed U,V --oneclick-params`, `armeye eval segment-suite --oneclick-params`,
+# armeyed's daemon.processing.oneclick_params. A map of key: number (SetOneClickOption in
+# perception/segment_oneclick.hpp); keys left out keep their defaults. These are the
+# OneClickOptions defaults, every key (a unit test keeps this file equal to them). The
+# chapter-3 baseline's parameters are in segment_params.yaml (--params).
+# initialisation (4.1): object seed radius, background ring, work window
+object_seed_radius_m: 0.015
+background_inner_m: 0.12
+background_outer_m: 0.15
+crop_margin_px: 12
+seed_search_px: 10
+# energy (eqs. 4.1, 4.4) and iteration
+T: 0.014
+nu: 0.1
+max_iterations: 12
+converged_fraction: 0.01
+# features (3.4 / 4.2)
+features_median_ksize: 5
+features_texture_smooth_sigma_px: 8
+features_patch_norm_sigma_px: 15
+features_curvature_half_window_px: 4
+features_curvature_min_points: 12
+texture_dims: 3
+texture_downsample: 4
+depth_median_ksize: 5
+# Boulch-Marlet Hough normals (theta, eq. 4.11)
+normals_half_window_px: 3
+normals_triangles: 16
+normals_bins: 16
+normals_min_points: 8
+normals_min_edge_fraction: 0.15
+# region models: kernel density estimates, Li-Griffiths ellipsoid (4.3, appendix C)
+kde_bins: 32
+kde_bandwidth_bins: 1
+kde_max_samples: 20000
+ellipsoid_k_min: 4
+ellipsoid_k_max: 6
+ellipsoid_k_step: 2
+ellipsoid_min_points: 10
+ellipsoid_weight: 1
+ellipsoid_min_sigma_fraction: 1
+max_feature_llr: 10
+background_window_px: 60
+# distance metric learning (4.4, eqs. 4.12-4.17)
+dml_mu: 100
+dml_eta: 0.05
+dml_iterations: 40
+dml_tolerance: 1e-6
+dml_max_triplets: 2000
+dml_background_share: 0
+# failure detection (figures 4.11, 4.12)
+collapse_fraction: 0.5
+spill_fraction: 0.5
+growth_factor: 1.3
+growth_window: 2
+# Bjorkman-Kragic 2010 baseline (--method bk2010)
+bk_iterations: 5
+bk_smoothness: 2
+bk_plane_sigma_m: 0.004
+bk_colour_bins: 8
