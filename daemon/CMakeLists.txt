@@ -48,8 +48,10 @@ else()
   set(default_config "${CMAKE_SOURCE_DIR}/configs/daemon.yaml")
 endif()
 install(FILES "${default_config}" DESTINATION "${CMAKE_INSTALL_SYSCONFDIR}/armeye" RENAME armeyed.yaml)
-# What its relative paths name: the segmentation parameters and the simulated scenes.
-install(FILES "${CMAKE_SOURCE_DIR}/configs/segment_params.yaml" DESTINATION "${CMAKE_INSTALL_SYSCONFDIR}/armeye")
+# What its relative paths name: the segmentation parameters (and the one-click ones, to point
+# daemon.processing.oneclick_params at) and the simulated scenes.
+install(FILES "${CMAKE_SOURCE_DIR}/configs/segment_params.yaml" "${CMAKE_SOURCE_DIR}/configs/oneclick_params.yaml"
+        DESTINATION "${CMAKE_INSTALL_SYSCONFDIR}/armeye")
 if(EXISTS "${CMAKE_SOURCE_DIR}/configs/scenes")
   install(DIRECTORY "${CMAKE_SOURCE_DIR}/configs/scenes" DESTINATION "${CMAKE_INSTALL_SYSCONFDIR}/armeye")
 endif()
