@@ -120,6 +120,21 @@ TEST_F(HandleCli, HandleWritesItsOutputsAndScoresAgainstTheTruth) {
   ASSERT_EQ(r2.code, 0) << r2.err;
   const nlohmann::json j2 = nlohmann::json::parse(r2.out);
   EXPECT_NEAR(j2["center_base_m"][0].get<double>(), j["center_base_m"][0].get<double>(), 5e-4);
+  EXPECT_EQ(j2["confidence"]["n_door_fit_points"], j2["n_finite_points"]);  // no confidence
+
+  // With its confidence.png only the confident points (here the left half) fit the door line.
+  cv::Mat confidence(s.camera.height, s.camera.width, CV_32F, cv::Scalar(0.0f));
+  confidence.colRange(0, s.camera.width / 2).setTo(1.0f);
+  WriteConfidencePng(root_ / "lever_confidence.png", confidence);
+  const CliResult r3 = Cli("handle " + scan.string() + " --out " + (root_ / "out_conf").string() +
+                           " --depth " + (root_ / "lever_depth.png").string() + " --confidence " +
+                           (root_ / "lever_confidence.png").string() + " --json");
+  ASSERT_EQ(r3.code, 0) << r3.err;
+  const nlohmann::json j3 = nlohmann::json::parse(r3.out);
+  const cv::Mat finite = s.ref().gt_depth_m == s.ref().gt_depth_m;  // not NaN
+  EXPECT_EQ(j3["confidence"]["n_door_fit_points"].get<int>(),
+            cv::countNonZero(finite.colRange(0, s.camera.width / 2)));
+  EXPECT_EQ(j3["status"], "found");
 
   // And `eval handle` agrees with the vs_truth block.
   const CliResult e = Cli("eval handle " + (scan / "gt" / "handle.json").string() + " " +
@@ -164,6 +179,22 @@ TEST_F(HandleCli, BadInputGivesOneLineNamingIt) {
           " --gt-depth");
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.err, HasSubstr("exclude"));
+
+  r = Cli("handle " + scan + " --out " + out + " --confidence " + (root_ / "small.png").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("--confidence needs --depth"));
+  WriteConfidencePng(root_ / "small_confidence.png", cv::Mat(10, 12, CV_32F, cv::Scalar(1.0)));
+  const Scan lever = ReadScan(scan);
+  WriteDepthPng(root_ / "lever_depth_bad.png", lever.ref().gt_depth_m, lever.depth_unit_m);
+  r = Cli("handle " + scan + " --out " + out + " --depth " +
+          (root_ / "lever_depth_bad.png").string() + " --confidence " +
+          (root_ / "small_confidence.png").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("small_confidence.png: 12x10 confidence"));
+  r = Cli("handle " + scan + " --out " + out + " --gt-depth --min-confidence 0.5");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("--min-confidence needs a confidence"));
+  EXPECT_FALSE(fs::exists(fs::path(out) / "handle.json"));
 
   std::ofstream(root_ / "broken.json") << "{\"found\": true, \"center_base_m\": [1, 2]}";
   r = Cli("eval handle " + scan + "/gt/handle.json " + (root_ / "broken.json").string());

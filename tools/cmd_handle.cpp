@@ -33,10 +33,14 @@ HandleOptions HandleJob::Options() const {
 }
 
 void AddHandleJobOptions(CLI::App& app, HandleJob* job, bool with_depth_file) {
-  if (with_depth_file)
+  if (with_depth_file) {
     app.add_option("--depth", job->depth_path,
                    "Reference depth PNG as `armeye reconstruct` writes it (uint16 in the scan's "
                    "depth_unit_m, 0 = unknown; undistorted grid when the camera has distortion)");
+    app.add_option("--confidence", job->confidence_path,
+                   "With --depth: its confidence.png (8-bit, 255 = 1), so the door line is fitted "
+                   "to the confident points as when reconstructing (armeyed saves both)");
+  }
   app.add_flag("--gt-depth", job->gt_depth, "Use the scan's ground-truth reference depth");
   app.add_option("--depth-method", job->depth_method,
                  "Reconstruction when no depth is given: fast (default) or thesis")
@@ -48,7 +52,8 @@ void AddHandleJobOptions(CLI::App& app, HandleJob* job, bool with_depth_file) {
   app.add_option("--ransac-threshold-m", job->ransac_threshold_m,
                  "RANSAC inlier threshold t (default 0.01)");
   app.add_option("--min-confidence", job->min_confidence,
-                 "Reconstructed depth: drop points whose confidence is below this")
+                 "Reconstructed depth (or --confidence): drop points whose confidence is below "
+                 "this")
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--door-fit-confidence", job->door_fit_confidence,
                  "Reconstructed depth: only points this confident fit the door line (default 0.3)")
@@ -56,6 +61,8 @@ void AddHandleJobOptions(CLI::App& app, HandleJob* job, bool with_depth_file) {
 }
 
 HandleRun RunHandle(const Scan& scan, const std::string& scan_path, const HandleJob& job) {
+  if (!job.confidence_path.empty() && job.depth_path.empty())
+    throw std::runtime_error("--confidence needs --depth (the depth it belongs to)");
   if (!job.depth_path.empty() && job.gt_depth)
     throw std::runtime_error("--depth and --gt-depth exclude each other");
   HandleRun run;
@@ -84,6 +91,15 @@ HandleRun RunHandle(const Scan& scan, const std::string& scan_path, const Handle
         throw std::runtime_error(s.str());
       }
       run.depth_source = job.depth_path;
+      if (!job.confidence_path.empty()) {
+        run.confidence = ReadConfidencePng(job.confidence_path);
+        if (run.confidence.size() != depth_m.size()) {
+          std::ostringstream s;
+          s << job.confidence_path << ": " << run.confidence.cols << "x" << run.confidence.rows
+            << " confidence, the depth is " << depth_m.cols << "x" << depth_m.rows;
+          throw std::runtime_error(s.str());
+        }
+      }
     } else {
       DepthOptions o;
       if (!ParseDepthMethod(job.depth_method, &o.method))
@@ -99,13 +115,17 @@ HandleRun RunHandle(const Scan& scan, const std::string& scan_path, const Handle
       run.camera = r.camera;
       run.points_base_m = r.points_base;
       run.confidence = r.confidence;
-      if (job.min_confidence > 0.0)
-        run.points_base_m.setTo(cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()),
-                                r.confidence < job.min_confidence);
     }
   }
   if (run.points_base_m.empty())
     run.points_base_m = DepthToPointsBase(depth_m, run.camera, scan.ref().T_base_camera);
+  if (job.min_confidence > 0.0) {
+    if (run.confidence.empty())
+      throw std::runtime_error("--min-confidence needs a confidence: reconstructed depth, or "
+                               "--depth with --confidence");
+    run.points_base_m.setTo(cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()),
+                            run.confidence < job.min_confidence);
+  }
   run.depth_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   run.result = FindHandle(run.points_base_m, scan.ref().T_base_camera.translation(), job.Options(),

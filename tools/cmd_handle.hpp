@@ -20,6 +20,7 @@ namespace armeye::cli {
 /// Where the reference depth comes from and how the finder is set up.
 struct HandleJob {
   std::string depth_path;             ///< a depth PNG in the scan's depth_unit_m; empty = not given
+  std::string confidence_path;        ///< its confidence.png (with depth_path); empty = none
   bool gt_depth = false;              ///< use the scan's ground-truth reference depth
   std::string depth_method = "fast";  ///< ReconstructDepth's method when neither is given
   bool thesis = false;                ///< HandleOptions::Thesis() instead of the defaults

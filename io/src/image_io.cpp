@@ -67,6 +67,14 @@ void WriteConfidencePng(const std::filesystem::path& path, const cv::Mat& confid
   WriteImage(path, confidence8);
 }
 
+cv::Mat ReadConfidencePng(const std::filesystem::path& path) {
+  const cv::Mat raw = ReadRaw(path);
+  if (raw.type() != CV_8UC1) throw Error(path, "confidence must be a single-channel 8-bit PNG");
+  cv::Mat confidence;
+  raw.convertTo(confidence, CV_32F, 1.0 / 255.0);
+  return confidence;
+}
+
 cv::Mat ReadImage8(const std::filesystem::path& path) {
   cv::Mat m = ReadRaw(path);
   if (m.depth() != CV_8U) throw Error(path, "image must be 8-bit");

@@ -37,6 +37,27 @@ TEST(DepthPng, RefusesAnEightBitImage) {
   fs::remove(p);
 }
 
+TEST(ConfidencePng, RoundTripsToTheNearestOf256LevelsAndRefusesSixteenBits) {
+  cv::Mat c(3, 4, CV_32F, cv::Scalar(0.3f));
+  c.at<float>(0, 0) = 1.0f;
+  c.at<float>(1, 1) = 0.0f;
+  const fs::path p = Tmp("confidence.png");
+  WriteConfidencePng(p, c);
+  const cv::Mat back = ReadConfidencePng(p);
+  ASSERT_EQ(back.type(), CV_32F);
+  EXPECT_FLOAT_EQ(back.at<float>(0, 0), 1.0f);
+  EXPECT_FLOAT_EQ(back.at<float>(1, 1), 0.0f);
+  EXPECT_NEAR(back.at<float>(2, 3), 0.3f, 0.5 / 255);
+  WriteImage(p, cv::Mat(3, 3, CV_16U, cv::Scalar(7)));
+  try {
+    ReadConfidencePng(p);
+    ADD_FAILURE() << "a 16-bit confidence was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("single-channel 8-bit"), std::string::npos) << e.what();
+  }
+  fs::remove(p);
+}
+
 TEST(ColorizeDepth, PaintsUnknownPixelsBlack) {
   cv::Mat d(8, 8, CV_32F, cv::Scalar(1.0f));
   d(cv::Rect(0, 0, 4, 8)).setTo(2.0f);

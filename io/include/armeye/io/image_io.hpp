@@ -19,6 +19,9 @@ void WriteDepthPng(const std::filesystem::path& path, const cv::Mat& depth_m, do
 /// writes confidence.png).
 void WriteConfidencePng(const std::filesystem::path& path, const cv::Mat& confidence);
 
+/// The inverse of WriteConfidencePng: a single-channel 8-bit PNG -> CV_32F in [0, 1].
+cv::Mat ReadConfidencePng(const std::filesystem::path& path);
+
 /// CV_32F metres -> CV_16U in unit_m with the same rules as WriteDepthPng.
 cv::Mat DepthToU16(const cv::Mat& depth_m, double unit_m);
 
