@@ -5,7 +5,7 @@
 # OneClickOptions defaults, every key (a unit test keeps this file equal to them). The
 # chapter-3 baseline's parameters are in segment_params.yaml (--params).
 # initialisation (4.1): object seed radius, background ring, work window
-object_seed_radius_m: 0.015
+object_seed_radius_m: 0.025
 background_inner_m: 0.12
 background_outer_m: 0.15
 crop_margin_px: 12

@@ -59,7 +59,9 @@ bool ParseOneClickMethod(const std::string& name, OneClickMethod* method);
 struct OneClickOptions {
   OneClickMethod method = OneClickMethod::kChapter4;
   // --- initialisation, 4.1 (figure 4.1) ---
-  double object_seed_radius_m = 0.015;  ///< object seed: points this close to the seed point
+  /// Object seed: points this close to the seed point (thesis 4.1 gives no value; 2.5 cm chosen
+  /// on the suite's training split, docs/seg.md: 1.5 cm sampled one face and under-segmented).
+  double object_seed_radius_m = 0.025;
   double background_inner_m = 0.12;     ///< background seed ring: outside this sphere ...
   double background_outer_m = 0.15;     ///< ... and inside this one
   double crop_margin_px = 12;           ///< the work window is the outer sphere's image + this
