@@ -29,3 +29,20 @@ texture_offset_px: 3
 keep_seed_component: 1
 min_boundary_px: 40
 depth_median_ksize: 5
+min_object_px: 400
+# seeds: 1 = supporting plane (default), 0 = the thesis' closed contours (3.3)
+seed_method: 1
+plane_iterations: 300
+plane_sample_step_px: 4
+plane_inlier_m: 0.006
+plane_height_sigmas: 3
+plane_min_height_m: 0.004
+plane_max_height_m: 0.5
+plane_support_min_area_m2: 0.03
+plane_max_planes: 2
+plane_split_dilate_px: 2
+plane_background_gap_px: -1
+plane_neck_ratio: 2
+plane_neck_min_core_px: 300
+plane_merge_max_edge_fraction: 0.35
+plane_merge_gap_px: 6

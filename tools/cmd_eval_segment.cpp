@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -33,6 +35,8 @@ struct EvalSegmentOptions {
   std::string split = "all";
   std::string depth = "reconstruct";
   std::string params;
+  SegmentOverrides overrides;
+  std::string depth_cache;
   bool grabcut = false;
   bool json = false;
 };
@@ -148,6 +152,30 @@ cv::Mat GrabCutLabels(const cv::Mat& image, const SeedResult& seeds, int window_
   return labels;
 }
 
+// The reconstructed-depth cache of the suite mode: raw CV_32F metres (NaN unknown) after two
+// int32 (width, height); one file per scan, valid for the depth code that wrote it.
+void WriteDepthCache(const std::string& path, const cv::Mat& depth_m) {
+  std::ofstream f(path, std::ios::binary);
+  const std::int32_t wh[2] = {depth_m.cols, depth_m.rows};
+  f.write(reinterpret_cast<const char*>(wh), sizeof wh);
+  const cv::Mat c = depth_m.isContinuous() ? depth_m : depth_m.clone();
+  f.write(reinterpret_cast<const char*>(c.data), static_cast<std::streamsize>(c.total() * 4));
+  if (!f) throw std::runtime_error(path + ": cannot write the depth cache");
+}
+
+cv::Mat ReadDepthCache(const std::string& path, cv::Size expected) {
+  std::ifstream f(path, std::ios::binary);
+  std::int32_t wh[2] = {0, 0};
+  f.read(reinterpret_cast<char*>(wh), sizeof wh);
+  if (!f || wh[0] != expected.width || wh[1] != expected.height) {
+    throw std::runtime_error(path + ": depth cache does not match the scan's camera size");
+  }
+  cv::Mat d(expected, CV_32F);
+  f.read(reinterpret_cast<char*>(d.data), static_cast<std::streamsize>(d.total() * 4));
+  if (!f) throw std::runtime_error(path + ": truncated depth cache");
+  return d;
+}
+
 std::vector<fs::path> SuiteScans(const std::string& dir, const std::string& split) {
   std::vector<fs::path> scans;
   for (const auto& e : fs::directory_iterator(dir)) {
@@ -164,7 +192,8 @@ std::vector<fs::path> SuiteScans(const std::string& dir, const std::string& spli
 }
 
 int RunSuite(const EvalSegmentOptions& opt) {
-  const SegmentParams params = ReadSegmentParamsFile(opt.params);
+  const SegmentParams params = ReadSegmentParams(opt.params, opt.overrides);
+  if (!opt.depth_cache.empty()) fs::create_directories(opt.depth_cache);
   MethodStats ours, grab;
   nlohmann::json per_scan = nlohmann::json::array();
   for (const fs::path& dir : SuiteScans(opt.suite, opt.split)) {
@@ -179,11 +208,20 @@ int RunSuite(const EvalSegmentOptions& opt) {
       in.depth_m = scan.ref().gt_depth_m;
       if (in.depth_m.empty()) throw std::runtime_error(dir.string() + ": no reference gt depth");
     } else {
-      const auto t0 = Clock::now();
-      const DepthResult d = ReconstructDepth(scan);
-      depth_s = std::chrono::duration<double>(Clock::now() - t0).count();
-      in.depth_m = d.depth_m;
-      in.camera = d.camera;
+      const fs::path cached =
+          opt.depth_cache.empty() ? fs::path()
+                                  : fs::path(opt.depth_cache) / (dir.filename().string() + ".f32");
+      if (!cached.empty() && fs::exists(cached)) {
+        in.depth_m = ReadDepthCache(cached.string(), scan.camera.size());
+        in.camera = scan.camera.Undistorted();
+      } else {
+        const auto t0 = Clock::now();
+        const DepthResult d = ReconstructDepth(scan);
+        depth_s = std::chrono::duration<double>(Clock::now() - t0).count();
+        in.depth_m = d.depth_m;
+        in.camera = d.camera;
+        if (!cached.empty()) WriteDepthCache(cached.string(), d.depth_m);
+      }
     }
     const SegmentResult r = Segment(in, params);
     const SegmentationScore s = EvaluateSegmentation(scan.gt.labels, r.labels);
@@ -217,6 +255,7 @@ int RunSuite(const EvalSegmentOptions& opt) {
   }
   nlohmann::json j = {{"suite", opt.suite}, {"split", opt.split}, {"depth", opt.depth},
                       {"T", params.T},      {"nu", params.nu},    {"scans", per_scan},
+                      {"seed_method", params.seed_method == SeedMethod::kPlane ? "plane" : "contours"},
                       {"ours", ours.Json()}};
   if (opt.grabcut) j["grabcut"] = grab.Json();
   if (opt.json) {
@@ -268,6 +307,10 @@ void SetupEvalSegment(CLI::App& app, Run& run) {
   app.add_option("--depth", opt->depth, "Suite mode: reconstruct (default) or gt")
       ->check(CLI::IsMember({"reconstruct", "gt"}));
   app.add_option("--params", opt->params, "Suite mode: params.yaml");
+  AddSegmentOverrideOptions(app, &opt->overrides);
+  app.add_option("--depth-cache", opt->depth_cache,
+                 "Suite mode, --depth reconstruct: folder of reconstructed depth (<scan>.f32), "
+                 "written when missing, read when present (delete it when the depth code changes)");
   app.add_flag("--grabcut", opt->grabcut, "Suite mode: also run OpenCV grabCut from our seeds");
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(

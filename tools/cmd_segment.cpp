@@ -30,6 +30,7 @@ struct SegmentCliOptions {
   std::string depth;
   bool gt_depth = false;
   std::string params;
+  SegmentOverrides overrides;
   std::string rgb;
   std::string depth_mm;
   std::string camera;
@@ -241,6 +242,7 @@ void SetupSegment(CLI::App& app, Run& run) {
                  "Reference depth PNG in the scan's depth_unit_m (default: reconstruct, fast)");
   app.add_flag("--gt-depth", opt->gt_depth, "Use the scan's ground-truth reference depth");
   app.add_option("--params", opt->params, "Parameters (params.yaml from armeye learn)");
+  AddSegmentOverrideOptions(app, &opt->overrides);
   app.add_option("--rgb", opt->rgb, "RGB-D mode: colour image (no scan)");
   app.add_option("--depth-mm", opt->depth_mm, "RGB-D mode: registered uint16 depth in mm");
   app.add_option("--camera", opt->camera, "RGB-D mode: camera.yaml (width height fx fy cx cy)");
@@ -265,7 +267,7 @@ void SetupSegment(CLI::App& app, Run& run) {
   run = [opt] {
     // A malformed seed fails before any depth is reconstructed.
     const cv::Point seed = opt->seed.empty() ? cv::Point(-1, -1) : ParseSeed(opt->seed);
-    const SegmentParams params = ReadSegmentParamsFile(opt->params);
+    const SegmentParams params = ReadSegmentParams(opt->params, opt->overrides);
     SegmentInput in;
     std::string source, depth_source, name;
     if (!opt->rgb.empty()) {
@@ -373,12 +375,21 @@ void SetupSegment(CLI::App& app, Run& run) {
     }
     nlohmann::json timings = nlohmann::json::object();
     for (const auto& [stage, s] : r.timings_s) timings[stage] = s;
+    nlohmann::json planes = nlohmann::json::array();
+    for (const Eigen::Vector4d& pl : r.seeds.planes_camera) {
+      planes.push_back({pl[0], pl[1], pl[2], pl[3]});
+    }
+    const std::string seed_method =
+        params.seed_method == SeedMethod::kPlane ? "plane" : "contours";
     const nlohmann::json j = {{"scan", name},
                               {"width", r.labels.cols},
                               {"height", r.labels.rows},
                               {"depth", depth_source},
                               {"frame", opt->rgb.empty() ? "base" : "camera"},
                               {"seeds", r.seeds.objects},
+                              {"seed_method", seed_method},
+                              {"support_planes_camera", planes},
+                              {"plane_sigma_1m_m", r.seeds.plane_sigma_1m_m},
                               {"thresholds",
                                {{"depth_gradient", r.seeds.depth_gradient_threshold},
                                 {"negative_curvature", r.seeds.curvature_threshold}}},
@@ -395,7 +406,9 @@ void SetupSegment(CLI::App& app, Run& run) {
     }
     std::cout << std::fixed << std::setprecision(3) << "scan     " << name << "\n"
               << "depth    " << depth_source << "\n"
-              << "seeds    " << r.seeds.objects << " (thresholds: depth gradient "
+              << "seeds    " << r.seeds.objects << " (" << seed_method
+              << "; support planes " << r.seeds.planes_camera.size()
+              << "; thresholds: depth gradient "
               << r.seeds.depth_gradient_threshold << ", negative curvature "
               << r.seeds.curvature_threshold << ")\n"
               << "objects  " << r.objects.size() << "\n";

@@ -53,6 +53,22 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
       {"min_boundary_px", nullptr, &p.min_boundary_px, nullptr},
       {"depth_median_ksize", nullptr, &p.depth_median_ksize, nullptr},
       {"texture_offset_px", nullptr, &p.texture_offset_px, nullptr},
+      {"seed_method", nullptr, reinterpret_cast<int*>(&p.seed_method), nullptr},
+      {"plane_iterations", nullptr, &p.plane_iterations, nullptr},
+      {"plane_sample_step_px", nullptr, &p.plane_sample_step_px, nullptr},
+      {"plane_inlier_m", &p.plane_inlier_m, nullptr, nullptr},
+      {"plane_height_sigmas", &p.plane_height_sigmas, nullptr, nullptr},
+      {"plane_min_height_m", &p.plane_min_height_m, nullptr, nullptr},
+      {"plane_max_height_m", &p.plane_max_height_m, nullptr, nullptr},
+      {"plane_support_min_area_m2", &p.plane_support_min_area_m2, nullptr, nullptr},
+      {"plane_max_planes", nullptr, &p.plane_max_planes, nullptr},
+      {"plane_split_dilate_px", &p.plane_split_dilate_px, nullptr, nullptr},
+      {"plane_background_gap_px", &p.plane_background_gap_px, nullptr, nullptr},
+      {"plane_neck_ratio", &p.plane_neck_ratio, nullptr, nullptr},
+      {"min_object_px", nullptr, &p.min_object_px, nullptr},
+      {"plane_merge_max_edge_fraction", &p.plane_merge_max_edge_fraction, nullptr, nullptr},
+      {"plane_merge_gap_px", &p.plane_merge_gap_px, nullptr, nullptr},
+      {"plane_neck_min_core_px", nullptr, &p.plane_neck_min_core_px, nullptr},
       {"keep_seed_component", nullptr, nullptr, &p.keep_seed_component},
   };
 }
@@ -93,6 +109,42 @@ bool SegmentParams::IsValid(std::string* error) const {
   if (depth_median_ksize != 1 && depth_median_ksize != 3 && depth_median_ksize != 5) {
     return fail("depth_median_ksize must be 1, 3 or 5");
   }
+  if (seed_method != SeedMethod::kContours && seed_method != SeedMethod::kPlane) {
+    return fail("seed_method must be 0 (contours, thesis 3.3) or 1 (plane)");
+  }
+  if (plane_iterations < 1 || plane_iterations > 100000) {
+    return fail("plane_iterations must be in [1, 100000]");
+  }
+  if (plane_sample_step_px < 1 || plane_sample_step_px > 64) {
+    return fail("plane_sample_step_px must be in [1, 64]");
+  }
+  if (!(plane_inlier_m > 0) || !(plane_height_sigmas >= 0) || !(plane_min_height_m >= 0) ||
+      !std::isfinite(plane_inlier_m) || !std::isfinite(plane_height_sigmas) ||
+      !std::isfinite(plane_min_height_m)) {
+    return fail("plane_inlier_m must be positive, plane_height_sigmas and plane_min_height_m >= 0");
+  }
+  if (!(plane_max_height_m > plane_min_height_m)) {
+    return fail("plane_max_height_m must exceed plane_min_height_m");
+  }
+  if (!(plane_support_min_area_m2 >= 0) || !std::isfinite(plane_support_min_area_m2)) {
+    return fail("plane_support_min_area_m2 must be >= 0");
+  }
+  if (plane_max_planes < 1 || plane_max_planes > 8) return fail("plane_max_planes must be in [1, 8]");
+  if (!(plane_neck_ratio >= 0) || !std::isfinite(plane_neck_ratio)) {
+    return fail("plane_neck_ratio must be >= 0");
+  }
+  if (min_object_px < 0) return fail("min_object_px must be >= 0");
+  if (!(plane_merge_max_edge_fraction >= 0 && plane_merge_max_edge_fraction <= 1)) {
+    return fail("plane_merge_max_edge_fraction must be in [0, 1]");
+  }
+  if (!(plane_merge_gap_px >= 1 && plane_merge_gap_px <= 50)) {
+    return fail("plane_merge_gap_px must be in [1, 50]");
+  }
+  if (plane_neck_min_core_px < 1) return fail("plane_neck_min_core_px must be >= 1");
+  if (!std::isfinite(plane_split_dilate_px) || !std::isfinite(plane_background_gap_px) ||
+      plane_split_dilate_px > 50 || plane_background_gap_px > 1000) {
+    return fail("plane_split_dilate_px must be <= 50 and plane_background_gap_px <= 1000 px");
+  }
   return true;
 }
 
@@ -113,6 +165,10 @@ bool SetSegmentParam(SegmentParams* params, const std::string& key, double value
       }
       if (std::string(r.key) == "color_space" && (value < 0 || value > 2)) {
         if (error) *error = "segment params: color_space: 0 = Lab, 1 = HSV, 2 = gray";
+        return false;
+      }
+      if (std::string(r.key) == "seed_method" && (value < 0 || value > 1)) {
+        if (error) *error = "segment params: seed_method: 0 = contours (thesis 3.3), 1 = plane";
         return false;
       }
       *r.i = static_cast<int>(value);
@@ -210,7 +266,10 @@ ScenePreparation PrepareScene(const SegmentInput& in, const SegmentParams& param
       valid.at<std::uint8_t>(y, x) = IsValidDepth(in.depth_m.at<float>(y, x)) ? 255 : 0;
     }
   }
-  s.seeds = DetectSeeds(f.depth_gradient, f.curvature, valid, params);
+  s.seeds = params.seed_method == SeedMethod::kPlane
+                ? DetectSeedsOnPlane(f.depth_smoothed_m, in.camera, f.depth_gradient, f.curvature,
+                                     valid, params)
+                : DetectSeeds(f.depth_gradient, f.curvature, valid, params);
   s.timings_s.emplace_back("seeds", Since(t0));
   segment_detail::ComputeTextureFeature(in.image, params, s.seeds.seeds != 0, &f, &s.timings_s);
   t0 = Clock::now();
@@ -311,7 +370,8 @@ SegmentResult Segment(const SegmentInput& input, const SegmentParams& params) {
   std::vector<std::uint16_t> remap(static_cast<std::size_t>(n_seeds + 1), 0);
   std::vector<int> seed_of;
   for (int s = 1; s <= n_seeds; ++s) {
-    if (count[static_cast<std::size_t>(s)] > 0) {
+    if (count[static_cast<std::size_t>(s)] > 0 &&
+        count[static_cast<std::size_t>(s)] >= params.min_object_px) {
       seed_of.push_back(s);
       remap[static_cast<std::size_t>(s)] = static_cast<std::uint16_t>(seed_of.size());
     }

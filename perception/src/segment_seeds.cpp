@@ -1,15 +1,20 @@
+// Object seeds (thesis 3.3) and the supporting-plane seeds (SeedMethod::kPlane).
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <random>
 #include <stdexcept>
 
+#include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
 
 #include "armeye/perception/segment.hpp"
 
 namespace armeye {
+namespace {
 
-SeedResult DetectSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature,
-                       const cv::Mat& depth_valid, const SegmentParams& params) {
+void CheckSeedInputs(const cv::Mat& depth_gradient, const cv::Mat& curvature,
+                     const cv::Mat& depth_valid, const SegmentParams& params) {
   if (depth_gradient.type() != CV_32F || curvature.type() != CV_32F ||
       depth_valid.type() != CV_8U || depth_gradient.size() != curvature.size() ||
       depth_valid.size() != curvature.size() || curvature.empty()) {
@@ -18,53 +23,70 @@ SeedResult DetectSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature,
   }
   std::string error;
   if (!params.IsValid(&error)) throw std::invalid_argument(error);
+}
+
+// The boundary map of 3.3: Kittler-Illingworth thresholds (with floors) on the relative depth
+// gradient and on the negative curvature (eq. 3.32), combined; specks dropped. Sets r->boundary
+// and the thresholds.
+void BoundaryMap(const cv::Mat& depth_gradient, const cv::Mat& curvature,
+                 const cv::Mat& depth_valid, const SegmentParams& params, SeedResult* r) {
   const cv::Size size = curvature.size();
-  SeedResult r;
-  // Negative curvature magnitude, eq. 3.32.
   cv::Mat neg = cv::max(-curvature, 0.0);
   cv::Mat neg_mask = (neg > 0) & depth_valid;
-  r.depth_gradient_threshold =
+  r->depth_gradient_threshold =
       std::max(KittlerIllingworthThreshold(depth_gradient, depth_valid), params.min_depth_gradient);
-  r.curvature_threshold =
+  r->curvature_threshold =
       std::max(KittlerIllingworthThreshold(neg, neg_mask), params.min_neg_curvature);
-  r.boundary = (depth_gradient > r.depth_gradient_threshold) | (neg > r.curvature_threshold);
+  r->boundary = (depth_gradient > r->depth_gradient_threshold) | (neg > r->curvature_threshold);
   if (params.min_boundary_px > 0) {  // drop specks of depth noise
     cv::Mat cc, st, ce;
-    const int nb = cv::connectedComponentsWithStats(r.boundary, cc, st, ce, 8, CV_32S);
+    const int nb = cv::connectedComponentsWithStats(r->boundary, cc, st, ce, 8, CV_32S);
     std::vector<std::uint8_t> small(static_cast<std::size_t>(nb), 0);
     for (int c = 1; c < nb; ++c) {
       small[static_cast<std::size_t>(c)] = st.at<int>(c, cv::CC_STAT_AREA) < params.min_boundary_px;
     }
     for (int y = 0; y < size.height; ++y) {
       const int* l = cc.ptr<int>(y);
-      std::uint8_t* b = r.boundary.ptr<std::uint8_t>(y);
+      std::uint8_t* b = r->boundary.ptr<std::uint8_t>(y);
       for (int x = 0; x < size.width; ++x) {
         if (small[static_cast<std::size_t>(l[x])]) b[x] = 0;
       }
     }
   }
-  cv::Mat closed = r.boundary | (depth_valid == 0);
-  if (params.boundary_dilate_px > 0) {
-    const int k = 2 * static_cast<int>(std::ceil(params.boundary_dilate_px)) + 1;
-    cv::dilate(closed, closed, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+}
+
+cv::Mat Dilated(const cv::Mat& mask, double radius_px) {
+  if (radius_px <= 0) return mask.clone();
+  const int k = 2 * static_cast<int>(std::ceil(radius_px)) + 1;
+  cv::Mat out;
+  cv::dilate(mask, out, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+  return out;
+}
+
+// Regions (CV_32S labels 1..n-1, 0 = none) between min_seed_px and max_seed_fraction become
+// seeds 1..N, eroded by seed_erode_px; background = farther than band_px from every seed, plus
+// `extra_background` (optional CV_8U) where no seed is; seeds emptied by the erosion dropped.
+void FinishSeeds(const cv::Mat& labels, int n, const cv::Mat& extra_background,
+                 const SegmentParams& params, SeedResult* r) {
+  const cv::Size size = labels.size();
+  std::vector<int> area_of(static_cast<std::size_t>(std::max(n, 1)), 0);
+  for (int y = 0; y < size.height; ++y) {
+    const int* l = labels.ptr<int>(y);
+    for (int x = 0; x < size.width; ++x) ++area_of[static_cast<std::size_t>(l[x])];
   }
-  // Regions enclosed by the boundaries, filtered by size.
-  cv::Mat labels, stats, centroids;
-  const cv::Mat inside = closed == 0;
-  const int n = cv::connectedComponentsWithStats(inside, labels, stats, centroids, 4, CV_32S);
   const double max_area = params.max_seed_fraction * static_cast<double>(size.area());
-  std::vector<int> new_id(static_cast<std::size_t>(n), 0);
+  std::vector<int> new_id(static_cast<std::size_t>(std::max(n, 1)), 0);
   int next = 0;
   for (int c = 1; c < n; ++c) {
-    const int area = stats.at<int>(c, cv::CC_STAT_AREA);
+    const int area = area_of[static_cast<std::size_t>(c)];
     if (area >= params.min_seed_px && area <= max_area)
       new_id[static_cast<std::size_t>(c)] = ++next;
   }
   cv::Mat seed_mask(size, CV_8U, cv::Scalar(0));
-  r.seeds = cv::Mat(size, CV_16U, cv::Scalar(0));
+  r->seeds = cv::Mat(size, CV_16U, cv::Scalar(0));
   for (int y = 0; y < size.height; ++y) {
     const int* l = labels.ptr<int>(y);
-    std::uint16_t* s = r.seeds.ptr<std::uint16_t>(y);
+    std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
     std::uint8_t* m = seed_mask.ptr<std::uint8_t>(y);
     for (int x = 0; x < size.width; ++x) {
       const int id = new_id[static_cast<std::size_t>(l[x])];
@@ -76,16 +98,19 @@ SeedResult DetectSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature,
     const int k = 2 * static_cast<int>(std::ceil(params.seed_erode_px)) + 1;
     cv::Mat eroded;
     cv::erode(seed_mask, eroded, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
-    r.seeds.setTo(0, eroded == 0);
+    r->seeds.setTo(0, eroded == 0);
   }
   // Background: outside every seed's dilated contour (distance to the nearest seed > band).
   cv::Mat dist;
   cv::distanceTransform(seed_mask == 0, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
-  r.seeds.setTo(kBackgroundSeed, dist > params.band_px);
+  r->seeds.setTo(kBackgroundSeed, dist > params.band_px);
+  if (!extra_background.empty()) {
+    r->seeds.setTo(kBackgroundSeed, extra_background & (r->seeds == 0) & (seed_mask == 0));
+  }
   // Seeds that vanished in the erosion are dropped; renumber 1..N.
   std::vector<int> count(static_cast<std::size_t>(next + 1), 0);
   for (int y = 0; y < size.height; ++y) {
-    const std::uint16_t* s = r.seeds.ptr<std::uint16_t>(y);
+    const std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
     for (int x = 0; x < size.width; ++x) {
       if (s[x] != 0 && s[x] != kBackgroundSeed) ++count[s[x]];
     }
@@ -97,12 +122,404 @@ SeedResult DetectSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature,
       remap[static_cast<std::size_t>(c)] = static_cast<std::uint16_t>(++final_id);
   }
   for (int y = 0; y < size.height; ++y) {
-    std::uint16_t* s = r.seeds.ptr<std::uint16_t>(y);
+    std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
     for (int x = 0; x < size.width; ++x) {
       if (s[x] != 0 && s[x] != kBackgroundSeed) s[x] = remap[s[x]];
     }
   }
-  r.objects = final_id;
+  r->objects = final_id;
+}
+
+// Plane n . p + d = 0 through three points (unit n); false when they are (nearly) collinear.
+bool PlaneThrough(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
+                  Eigen::Vector4d* plane) {
+  Eigen::Vector3d n = (b - a).cross(c - a);
+  const double len = n.norm();
+  if (!(len > 1e-12)) return false;
+  n /= len;
+  *plane << n, -n.dot(a);
+  return true;
+}
+
+// Least-squares plane of points (smallest eigenvector of their covariance).
+Eigen::Vector4d FitPlaneLsq(const std::vector<Eigen::Vector3d>& pts) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) mean += p;
+  mean /= static_cast<double>(pts.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) C += (p - mean) * (p - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+  const Eigen::Vector3d n = es.eigenvectors().col(0);
+  Eigen::Vector4d plane;
+  plane << n, -n.dot(mean);
+  return plane;
+}
+
+// MSAC (Torr and Zisserman 2000) on points with per-point inlier thresholds thr_m[i] (the cost of
+// a point is min(r^2, thr^2) / thr^2), then two least-squares refits on the inliers. The normal
+// is turned toward the camera (d > 0). False when there are fewer than 3 points.
+bool FitPlaneMsac(const std::vector<Eigen::Vector3d>& pts, const std::vector<double>& thr_m,
+                  int iterations, std::uint32_t seed, Eigen::Vector4d* plane) {
+  const std::size_t n = pts.size();
+  if (n < 3) return false;
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<std::size_t> pick(0, n - 1);
+  double best_cost = std::numeric_limits<double>::infinity();
+  Eigen::Vector4d best = Eigen::Vector4d::Zero();
+  bool found = false;
+  for (int it = 0; it < iterations; ++it) {
+    Eigen::Vector4d h;
+    if (!PlaneThrough(pts[pick(rng)], pts[pick(rng)], pts[pick(rng)], &h)) continue;
+    double cost = 0;
+    for (std::size_t i = 0; i < n && cost < best_cost; ++i) {
+      const double r = (h.head<3>().dot(pts[i]) + h[3]) / thr_m[i];
+      cost += std::min(r * r, 1.0);
+    }
+    if (cost < best_cost) {
+      best_cost = cost;
+      best = h;
+      found = true;
+    }
+  }
+  if (!found) return false;
+  for (int refit = 0; refit < 2; ++refit) {
+    std::vector<Eigen::Vector3d> in;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (std::abs(best.head<3>().dot(pts[i]) + best[3]) < thr_m[i]) in.push_back(pts[i]);
+    }
+    if (in.size() < 3) break;
+    best = FitPlaneLsq(in);
+  }
+  if (best[3] < 0) best = -best;
+  *plane = best;
+  return true;
+}
+
+
+// Leaf cores of a region (CV_8U mask, in the component's box) under the distance transform D:
+// the region is eroded level by level (D > level); when it falls into two or more significant
+// pieces (area >= min_core_px and a maximum of D >= neck_ratio * level, i.e. fat pieces joined by
+// a neck), each piece is split further; a region that never splits is one core.
+void LeafCores(const cv::Mat& region, const cv::Mat& D, float level, double neck_ratio,
+               int min_core_px, std::vector<cv::Mat>* out) {
+  cv::Mat current = region;
+  double max_d = 0;
+  cv::minMaxLoc(D, nullptr, &max_d, nullptr, nullptr, region);
+  for (float r = level + 1.0f; r < max_d; r += 1.0f) {
+    cv::Mat cc, st, ce;
+    const cv::Mat above = current & (D > r);
+    const int nc = cv::connectedComponentsWithStats(above, cc, st, ce, 8, CV_32S);
+    std::vector<cv::Mat> pieces;
+    for (int c = 1; c < nc; ++c) {
+      if (st.at<int>(c, cv::CC_STAT_AREA) < min_core_px) continue;
+      const cv::Mat piece = cc == c;
+      double piece_max = 0;
+      cv::minMaxLoc(D, nullptr, &piece_max, nullptr, nullptr, piece);
+      if (piece_max >= neck_ratio * r) pieces.push_back(piece);
+    }
+    if (pieces.empty()) break;
+    if (pieces.size() >= 2) {
+      for (const cv::Mat& p : pieces) LeafCores(p, D, r, neck_ratio, min_core_px, out);
+      return;
+    }
+    current = pieces[0];
+  }
+  out->push_back(region);
+}
+
+// Connected regions of `inside` (4-connected), each split at its necks (LeafCores) with the
+// pixels given to the geodesically nearest core and a one-pixel gap where two cores meet.
+// CV_32S labels 1..*n-1.
+cv::Mat SplitAtNecks(const cv::Mat& inside, const SegmentParams& params, int* n) {
+  cv::Mat cc, st, ce;
+  const int nc = cv::connectedComponentsWithStats(inside, cc, st, ce, 4, CV_32S);
+  cv::Mat labels(inside.size(), CV_32S, cv::Scalar(0));
+  int next = 1;
+  if (params.plane_neck_ratio <= 0) {
+    *n = nc;
+    return cc;
+  }
+  cv::Mat D;
+  cv::distanceTransform(inside, D, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  const int min_core = std::max(1, params.plane_neck_min_core_px);
+  for (int c = 1; c < nc; ++c) {
+    const cv::Rect box(st.at<int>(c, cv::CC_STAT_LEFT), st.at<int>(c, cv::CC_STAT_TOP),
+                       st.at<int>(c, cv::CC_STAT_WIDTH), st.at<int>(c, cv::CC_STAT_HEIGHT));
+    const cv::Mat comp = cc(box) == c;
+    cv::Mat lab = labels(box);
+    if (st.at<int>(c, cv::CC_STAT_AREA) < params.min_seed_px) {
+      lab.setTo(next++, comp);
+      continue;
+    }
+    std::vector<cv::Mat> cores;
+    LeafCores(comp, D(box), 0.0f, params.plane_neck_ratio, min_core, &cores);
+    if (cores.size() < 2) {
+      lab.setTo(next++, comp);
+      continue;
+    }
+    // Multi-source breadth-first growth of the cores inside the component (4-connected).
+    cv::Mat owner(box.size(), CV_32S, cv::Scalar(0));
+    std::vector<cv::Point> frontier;
+    for (std::size_t k = 0; k < cores.size(); ++k) {
+      owner.setTo(static_cast<int>(k + 1), cores[k]);
+    }
+    for (int y = 0; y < box.height; ++y) {
+      for (int x = 0; x < box.width; ++x) {
+        if (owner.at<int>(y, x)) frontier.emplace_back(x, y);
+      }
+    }
+    const cv::Point dirs[4] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+    while (!frontier.empty()) {
+      std::vector<cv::Point> next_frontier;
+      for (const cv::Point& p : frontier) {
+        for (const cv::Point& d : dirs) {
+          const cv::Point q = p + d;
+          if (q.x < 0 || q.y < 0 || q.x >= box.width || q.y >= box.height) continue;
+          if (!comp.at<std::uint8_t>(q) || owner.at<int>(q)) continue;
+          owner.at<int>(q) = owner.at<int>(p);
+          next_frontier.push_back(q);
+        }
+      }
+      frontier.swap(next_frontier);
+    }
+    // A gap between cores: pixels with a 4-neighbour of another core leave the seeds.
+    cv::Mat gap(box.size(), CV_8U, cv::Scalar(0));
+    for (int y = 0; y < box.height; ++y) {
+      for (int x = 0; x < box.width; ++x) {
+        const int o = owner.at<int>(y, x);
+        if (!o) continue;
+        for (const cv::Point& d : dirs) {
+          const cv::Point q(x + d.x, y + d.y);
+          if (q.x < 0 || q.y < 0 || q.x >= box.width || q.y >= box.height) continue;
+          const int oq = owner.at<int>(q);
+          if (oq && oq != o) gap.at<std::uint8_t>(y, x) = 255;
+        }
+      }
+    }
+    for (std::size_t k = 0; k < cores.size(); ++k) {
+      lab.setTo(next++, (owner == static_cast<int>(k + 1)) & (gap == 0));
+    }
+  }
+  *n = next;
+  return labels;
+}
+
+
+// Seeds that are parts of one object (a mug's inside and outside, a can's top and side, split
+// at a convex rim) are merged: for two seeds, the zone within `gap_px` of both is examined; when
+// fewer than `max_fraction` of its pixels are a depth edge (relative gradient above the seeds'
+// threshold) or a concave crease (negative curvature beyond the seeds' threshold), nothing
+// separates them and they become one seed. Renumbers 1..N.
+void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, double gap_px,
+                      double max_fraction, SeedResult* r) {
+  const int n = r->objects;
+  if (n < 2 || max_fraction <= 0) return;
+  const cv::Rect all(0, 0, r->seeds.cols, r->seeds.rows);
+  const int g = static_cast<int>(std::ceil(gap_px));
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * g + 1, 2 * g + 1));
+  std::vector<cv::Rect> box(static_cast<std::size_t>(n + 1));
+  std::vector<cv::Mat> grown(static_cast<std::size_t>(n + 1));  // dilated seed, on box
+  for (int id = 1; id <= n; ++id) {
+    const cv::Rect b = cv::boundingRect(r->seeds == id);
+    box[static_cast<std::size_t>(id)] =
+        cv::Rect(b.x - g, b.y - g, b.width + 2 * g, b.height + 2 * g) & all;
+    cv::dilate(r->seeds(box[static_cast<std::size_t>(id)]) == id, grown[static_cast<std::size_t>(id)],
+               kernel);
+  }
+  std::vector<int> parent(static_cast<std::size_t>(n + 1));
+  for (int i = 0; i <= n; ++i) parent[static_cast<std::size_t>(i)] = i;
+  auto find = [&](int i) {
+    while (parent[static_cast<std::size_t>(i)] != i) i = parent[static_cast<std::size_t>(i)];
+    return i;
+  };
+  for (int a = 1; a <= n; ++a) {
+    for (int b = a + 1; b <= n; ++b) {
+      const cv::Rect ia = box[static_cast<std::size_t>(a)], ib = box[static_cast<std::size_t>(b)];
+      const cv::Rect both = ia & ib;
+      if (both.area() == 0) continue;
+      const cv::Mat za = grown[static_cast<std::size_t>(a)](both - ia.tl());
+      const cv::Mat zb = grown[static_cast<std::size_t>(b)](both - ib.tl());
+      const cv::Mat zone = za & zb;
+      const int zone_px = cv::countNonZero(zone);
+      if (zone_px < 2 * g) continue;  // they do not face each other
+      const cv::Mat sep = ((depth_gradient(both) > r->depth_gradient_threshold) |
+                           (curvature(both) < -r->curvature_threshold)) &
+                          zone;
+      if (cv::countNonZero(sep) < max_fraction * zone_px) {
+        parent[static_cast<std::size_t>(find(b))] = find(a);
+      }
+    }
+  }
+  std::vector<std::uint16_t> remap(static_cast<std::size_t>(n + 1), 0);
+  int next = 0;
+  for (int id = 1; id <= n; ++id) {
+    const int root = find(id);
+    if (!remap[static_cast<std::size_t>(root)]) remap[static_cast<std::size_t>(root)] = static_cast<std::uint16_t>(++next);
+    remap[static_cast<std::size_t>(id)] = remap[static_cast<std::size_t>(root)];
+  }
+  for (int y = 0; y < r->seeds.rows; ++y) {
+    std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
+    for (int x = 0; x < r->seeds.cols; ++x) {
+      if (s[x] != 0 && s[x] != kBackgroundSeed) s[x] = remap[s[x]];
+    }
+  }
+  r->objects = next;
+}
+
+}  // namespace
+
+SeedResult DetectSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature,
+                       const cv::Mat& depth_valid, const SegmentParams& params) {
+  CheckSeedInputs(depth_gradient, curvature, depth_valid, params);
+  SeedResult r;
+  BoundaryMap(depth_gradient, curvature, depth_valid, params, &r);
+  // Regions enclosed by the boundaries (and unknown depth), dilated, filtered by size.
+  const cv::Mat closed = Dilated(r.boundary | (depth_valid == 0), params.boundary_dilate_px);
+  cv::Mat labels;
+  const int n = cv::connectedComponents(closed == 0, labels, 4, CV_32S);
+  FinishSeeds(labels, n, cv::Mat(), params, &r);
+  return r;
+}
+
+SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camera,
+                              const cv::Mat& depth_gradient, const cv::Mat& curvature,
+                              const cv::Mat& depth_valid, const SegmentParams& params) {
+  CheckSeedInputs(depth_gradient, curvature, depth_valid, params);
+  if (depth_m.type() != CV_32F || depth_m.size() != curvature.size() ||
+      camera.size() != curvature.size()) {
+    throw std::invalid_argument("seeds: depth (CV_32F) and camera must have the features' size");
+  }
+  const cv::Size size = curvature.size();
+  SeedResult r;
+  BoundaryMap(depth_gradient, curvature, depth_valid, params, &r);
+  const cv::Mat pts = DepthToPointsCamera(depth_m, camera);
+  cv::Mat valid = depth_valid.clone();
+  for (int y = 0; y < size.height; ++y) {
+    const cv::Vec3f* p = pts.ptr<cv::Vec3f>(y);
+    std::uint8_t* v = valid.ptr<std::uint8_t>(y);
+    for (int x = 0; x < size.width; ++x) {
+      if (!std::isfinite(p[x][2])) v[x] = 0;
+    }
+  }
+  auto point = [&](int x, int y) {
+    const cv::Vec3f p = pts.at<cv::Vec3f>(y, x);
+    return Eigen::Vector3d(p[0], p[1], p[2]);
+  };
+  // Noise model: sigma(z) = s z^2 (z in metres); the MSAC threshold is plane_inlier_m z^2.
+  const int step = params.plane_sample_step_px;
+  std::vector<Eigen::Vector3d> sample;
+  std::vector<double> thr;
+  for (int y = step / 2; y < size.height; y += step) {
+    for (int x = step / 2; x < size.width; x += step) {
+      if (!valid.at<std::uint8_t>(y, x)) continue;
+      const Eigen::Vector3d p = point(x, y);
+      sample.push_back(p);
+      thr.push_back(params.plane_inlier_m * p.z() * p.z());
+    }
+  }
+  Eigen::Vector4d dominant;
+  if (!FitPlaneMsac(sample, thr, params.plane_iterations, 0x5eed5u, &dominant)) {
+    r.candidates = cv::Mat(size, CV_8U, cv::Scalar(0));
+    FinishSeeds(cv::Mat(size, CV_32S, cv::Scalar(0)), 1, cv::Mat(), params, &r);
+    return r;
+  }
+  r.planes_camera.push_back(dominant);
+  // Robust height noise at 1 m: 1.4826 MAD of (residual / z^2) over the inliers.
+  std::vector<double> scaled;
+  for (std::size_t i = 0; i < sample.size(); ++i) {
+    const double res = dominant.head<3>().dot(sample[i]) + dominant[3];
+    if (std::abs(res) < thr[i]) scaled.push_back(std::abs(res) / (sample[i].z() * sample[i].z()));
+  }
+  double sigma_1m = params.plane_inlier_m / 3.0;
+  if (scaled.size() > 10) {
+    std::nth_element(scaled.begin(), scaled.begin() + static_cast<std::ptrdiff_t>(scaled.size() / 2),
+                     scaled.end());
+    sigma_1m = 1.4826 * scaled[scaled.size() / 2];
+  }
+  r.plane_sigma_1m_m = sigma_1m;
+  auto margin = [&](double z) {
+    return std::max(params.plane_min_height_m, params.plane_height_sigmas * sigma_1m * z * z);
+  };
+  // Candidates above the dominant plane; support = its inliers.
+  cv::Mat candidates(size, CV_8U, cv::Scalar(0)), support(size, CV_8U, cv::Scalar(0));
+  for (int y = 0; y < size.height; ++y) {
+    for (int x = 0; x < size.width; ++x) {
+      if (!valid.at<std::uint8_t>(y, x)) continue;
+      const Eigen::Vector3d p = point(x, y);
+      const double h = dominant.head<3>().dot(p) + dominant[3];
+      const double m = margin(p.z());
+      if (h > m && h < params.plane_max_height_m) candidates.at<std::uint8_t>(y, x) = 255;
+      if (std::abs(h) <= m) support.at<std::uint8_t>(y, x) = 255;
+    }
+  }
+  // Further support planes among the candidates (a board on the table): kept when their
+  // largest connected inlier region is large; that region leaves the candidates.
+  const double min_area_m2 = params.plane_support_min_area_m2;
+  // Surface a pixel covers on a plane: z^3 / (fx fy |n . p|) (grazing views capped at 1/0.1).
+  auto footprint_m2 = [&](const Eigen::Vector3d& p, const Eigen::Vector4d& plane) {
+    const double np = std::max(std::abs(plane.head<3>().dot(p)), 0.1 * p.norm());
+    return p.z() * p.z() * p.z() / (camera.fx * camera.fy * np);
+  };
+  for (int k = 1; k < params.plane_max_planes && min_area_m2 > 0; ++k) {
+    std::vector<Eigen::Vector3d> cs;
+    std::vector<double> ct;
+    for (int y = step / 2; y < size.height; y += step) {
+      for (int x = step / 2; x < size.width; x += step) {
+        if (!candidates.at<std::uint8_t>(y, x)) continue;
+        const Eigen::Vector3d p = point(x, y);
+        cs.push_back(p);
+        ct.push_back(params.plane_inlier_m * p.z() * p.z());
+      }
+    }
+    if (cs.size() < 50) break;
+    Eigen::Vector4d plane;
+    if (!FitPlaneMsac(cs, ct, params.plane_iterations, 0x5eed5u + static_cast<unsigned>(k), &plane))
+      break;
+    cv::Mat in(size, CV_8U, cv::Scalar(0));
+    for (int y = 0; y < size.height; ++y) {
+      for (int x = 0; x < size.width; ++x) {
+        if (!candidates.at<std::uint8_t>(y, x)) continue;
+        const Eigen::Vector3d p = point(x, y);
+        if (std::abs(plane.head<3>().dot(p) + plane[3]) <= margin(p.z()))
+          in.at<std::uint8_t>(y, x) = 255;
+      }
+    }
+    cv::Mat cc, st, ce;
+    const int nc = cv::connectedComponentsWithStats(in, cc, st, ce, 8, CV_32S);
+    std::vector<double> area(static_cast<std::size_t>(nc), 0.0);
+    for (int y = 0; y < size.height; ++y) {
+      for (int x = 0; x < size.width; ++x) {
+        const int c = cc.at<int>(y, x);
+        if (c) area[static_cast<std::size_t>(c)] += footprint_m2(point(x, y), plane);
+      }
+    }
+    int best = 0;
+    for (int c = 1; c < nc; ++c) {
+      if (!best || area[static_cast<std::size_t>(c)] > area[static_cast<std::size_t>(best)]) best = c;
+    }
+    if (!best || area[static_cast<std::size_t>(best)] < min_area_m2) break;
+    const cv::Mat region = cc == best;
+    candidates.setTo(0, region);
+    support.setTo(255, region);
+    r.planes_camera.push_back(plane);
+  }
+  r.candidates = candidates;
+  // Split the candidates at depth edges and creases, then by connectivity.
+  cv::Mat inside = candidates.clone();
+  if (params.plane_split_dilate_px >= 0) {  // < 0: connectivity alone
+    inside.setTo(0, Dilated(r.boundary, params.plane_split_dilate_px));
+  }
+  cv::Mat extra;
+  if (params.plane_background_gap_px >= 0) {
+    cv::Mat dist;
+    cv::distanceTransform(candidates == 0, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+    extra = support & (dist > params.plane_background_gap_px);
+  }
+  int n = 0;
+  const cv::Mat labels = SplitAtNecks(inside, params, &n);
+  FinishSeeds(labels, n, extra, params, &r);
+  MergeJoinedSeeds(depth_gradient, curvature, params.plane_merge_gap_px,
+                   params.plane_merge_max_edge_fraction, &r);
   return r;
 }
 

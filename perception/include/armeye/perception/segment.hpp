@@ -27,6 +27,17 @@
 
 namespace armeye {
 
+/// How the object seeds are found (3.3 and beyond).
+enum class SeedMethod : int {
+  /// Thesis 3.3: enclosed regions of the Kittler-Illingworth depth-edge / crease contours.
+  kContours = 0,
+  /// Supporting plane: a robust (MSAC) dominant plane of the organized cloud (and further large
+  /// support planes), points above it by a noise-scaled margin are object candidates, split into
+  /// objects by the same depth-edge / crease boundaries as kContours and by connectivity, filtered
+  /// by size. Finds objects whose base contour stays open in reconstructed depth.
+  kPlane = 1,
+};
+
 /// Every parameter of the chapter-3 pipeline. T and nu (omega of eq. 3.34) are learned (3.6,
 /// `armeye learn`); the rest are engineering constants with the values used in docs/seg.md.
 struct SegmentParams {
@@ -58,10 +69,45 @@ struct SegmentParams {
   /// Median filter (3 or 5; 1 = off) of the depth before its gradient and curvature; reconstructed
   /// depth comes in plane-sweep steps that would otherwise read as edges.
   int depth_median_ksize = 5;
+  SeedMethod seed_method = SeedMethod::kPlane;  ///< params.yaml `seed_method`: 0 contours, 1 plane
+  // --- supporting-plane seeds (SeedMethod::kPlane) ---
+  int plane_iterations = 300;  ///< MSAC hypotheses per plane
+  int plane_sample_step_px = 4;  ///< the plane is fitted on every n-th pixel in x and y
+  /// MSAC inlier threshold at 1 m depth, scaled by z^2 (stereo depth noise grows as z^2).
+  double plane_inlier_m = 0.006;
+  /// Candidate margin: a point is above the plane when its height exceeds
+  /// max(plane_min_height_m, plane_height_sigmas * sigma(z)), sigma(z) = sigma_1m z^2 estimated
+  /// robustly (MAD) from the plane's inliers.
+  double plane_height_sigmas = 3.0;
+  double plane_min_height_m = 0.004;
+  double plane_max_height_m = 0.5;  ///< higher points (walls, people) are not tabletop objects
+  /// Further support planes (a tilted board): fitted on the candidates, kept when their largest
+  /// connected inlier region covers this much surface (m^2, from each pixel's footprint on the
+  /// plane; 0 = the dominant plane only). Larger than a tabletop object's face.
+  double plane_support_min_area_m2 = 0.03;
+  int plane_max_planes = 2;  ///< dominant plane included
+  /// The candidate's boundary cut from the same edge / crease map as kContours (dilated by this
+  /// much) before the connected components; < 0 = connectivity alone.
+  double plane_split_dilate_px = 2.0;
+  /// Touching objects joined by a neck: a candidate region whose erosion falls into pieces each
+  /// at least this many times fatter (maximum distance to the region's edge) than the erosion
+  /// depth is split into one seed per piece (watershed on the distance transform); 0 = off.
+  double plane_neck_ratio = 2.0;
+  int plane_neck_min_core_px = 300;  ///< a piece of the eroded region smaller than this is no object
+  /// Two seeds whose facing zone (pixels within plane_merge_gap_px of both) has fewer than this
+  /// fraction of depth-edge or concave-crease pixels are one object (a convex rim) and merge;
+  /// 0 = off.
+  double plane_merge_max_edge_fraction = 0.35;
+  double plane_merge_gap_px = 6.0;
+  /// Support-plane inliers farther than this from every candidate are hard background too
+  /// (< 0 = off: background only by band_px, as kContours).
+  double plane_background_gap_px = -1.0;
   // --- pairwise, 3.5 ---
   int texture_offset_px = 3;  ///< texture samples taken this far on each side of an edge
   // --- output ---
   bool keep_seed_component = true;  ///< keep only the part of a cut connected to its seed
+  /// Objects whose final region (after overlaps) has fewer pixels are dropped (specks; 0 = keep).
+  int min_object_px = 400;
 
   /// False with a sentence in *error (may be null) when a value is out of range.
   bool IsValid(std::string* error) const;
@@ -90,6 +136,10 @@ struct SeedResult {
   double depth_gradient_threshold = 0.0;  ///< Kittler-Illingworth (with the floor)
   double curvature_threshold = 0.0;
   int objects = 0;
+  // SeedMethod::kPlane only (camera frame: n . p + d = 0, n toward the camera, d > 0).
+  std::vector<Eigen::Vector4d> planes_camera;  ///< support planes, dominant first
+  double plane_sigma_1m_m = 0.0;  ///< robust height noise of the dominant plane at 1 m
+  cv::Mat candidates;  ///< CV_8U 255 = above the support by the margin (before splitting)
 };
 
 /// Object seeds and background (3.3) from the depth-gradient map, the signed curvature and the
@@ -97,6 +147,19 @@ struct SeedResult {
 /// enclosed regions filtered by size, background = outside every seed's dilated contour.
 SeedResult DetectSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature,
                        const cv::Mat& depth_valid, const SegmentParams& params);
+
+/// Object seeds from the supporting plane (SeedMethod::kPlane): `depth_m` the (smoothed) depth the
+/// gradient and curvature came from, on `camera`. Support planes by MSAC on the organized cloud
+/// (deterministic: a fixed random stream), refined by least squares on their inliers; candidates
+/// = valid pixels higher than the noise-scaled margin above the dominant plane (and below
+/// plane_max_height_m) that are not on a further support plane; the edge / crease boundary of
+/// 3.3 (thresholds as DetectSeeds) removed from them; connected regions between min_seed_px and
+/// max_seed_fraction become seeds, eroded by seed_erode_px; background as DetectSeeds (plus
+/// support inliers away from the candidates when plane_background_gap_px >= 0). No plane (fewer
+/// than 3 valid samples) gives no object seed.
+SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camera,
+                              const cv::Mat& depth_gradient, const cv::Mat& curvature,
+                              const cv::Mat& depth_valid, const SegmentParams& params);
 
 /// Everything computed once per scene.
 struct SceneFeatures {

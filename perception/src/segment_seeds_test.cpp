@@ -1,0 +1,154 @@
+// Supporting-plane seeds (SeedMethod::kPlane) on constructed depth: an oblique camera over a
+// table, objects whose base blends smoothly into the table (as in reconstructed depth).
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "armeye/perception/segment.hpp"
+
+namespace armeye {
+namespace {
+
+PinholeCamera SmallCamera() {
+  PinholeCamera c;
+  c.width = 320;
+  c.height = 240;
+  c.fx = c.fy = 400;
+  c.cx = 160;
+  c.cy = 120;
+  return c;
+}
+
+// Depth (z, metres) of a table seen by a camera 0.8 m above it, pitched 30 degrees from straight
+// down, plus objects: `height_m(x, y)` in metres above the table along its normal (approximated
+// per pixel by moving the table point toward the camera along the table normal). Depth noise
+// 0.5 mm, fixed stream.
+template <typename HeightFn>
+cv::Mat TableDepth(const PinholeCamera& cam, HeightFn height_m, std::uint32_t seed) {
+  const double pitch = 30.0 * 3.14159265358979 / 180.0;
+  // Table normal in the camera frame (pointing toward the camera) and its distance.
+  const Eigen::Vector3d n(0, std::sin(pitch), -std::cos(pitch));
+  const double d = 0.8;  // n . p + d = 0 on the table
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.0005);
+  cv::Mat depth(cam.size(), CV_32F);
+  for (int y = 0; y < cam.height; ++y) {
+    for (int x = 0; x < cam.width; ++x) {
+      const Eigen::Vector3d ray = cam.UnprojectRay(Eigen::Vector2d(x, y));
+      // Surface at height h: n . p + d = h.
+      const double h = height_m(x, y);
+      const double t = (h - d) / n.dot(ray);
+      depth.at<float>(y, x) = static_cast<float>(t * ray.z() + noise(rng));
+    }
+  }
+  return depth;
+}
+
+struct Features {
+  cv::Mat depth, gradient, curvature, valid;
+};
+
+Features Compute(const PinholeCamera& cam, const cv::Mat& depth, const SegmentParams& p) {
+  Features f;
+  f.depth = depth;
+  f.gradient = DepthGradientMagnitude(depth, 1.0f);
+  f.curvature = ComputeCurvature(depth, cam, p.features);
+  f.valid = cv::Mat(depth.size(), CV_8U, cv::Scalar(255));
+  return f;
+}
+
+SeedResult PlaneSeeds(const PinholeCamera& cam, const Features& f, const SegmentParams& p) {
+  return DetectSeedsOnPlane(f.depth, cam, f.gradient, f.curvature, f.valid, p);
+}
+
+// Smooth step from 0 (at distance <= 0 outside the rectangle's edge) to 1 (ramp_px inside).
+double Ramp(int x, int y, const cv::Rect& r, double ramp_px) {
+  const double inside = std::min({x - r.x, r.br().x - 1 - x, y - r.y, r.br().y - 1 - y}) + 0.0;
+  const double t = std::clamp(inside / ramp_px, 0.0, 1.0);
+  return t * t * (3 - 2 * t);
+}
+
+TEST(DetectSeedsOnPlane, FindsAnObjectWhoseBaseContourIsOpen) {
+  const PinholeCamera cam = SmallCamera();
+  const cv::Rect box(120, 80, 70, 60);
+  // A 4 cm object whose sides ramp over 15 px: no depth step and a weak crease at its base.
+  const cv::Mat depth =
+      TableDepth(cam, [&](int x, int y) { return 0.04 * Ramp(x, y, box, 15.0); }, 1);
+  const SegmentParams p;
+  const Features f = Compute(cam, depth, p);
+  const SeedResult r = PlaneSeeds(cam, f, p);
+  ASSERT_EQ(r.objects, 1);
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(110, 155), 1);                    // the object's middle
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(20, 20), kBackgroundSeed);       // the table far away
+  // Every seed pixel lies on the object.
+  cv::Mat on_object(depth.size(), CV_8U, cv::Scalar(0));
+  on_object(box).setTo(255);
+  EXPECT_EQ(cv::countNonZero((r.seeds == 1) & (on_object == 0)), 0);
+  ASSERT_EQ(r.planes_camera.size(), 1u);
+  EXPECT_NEAR(r.planes_camera[0][3], 0.8, 0.005);  // the table, 0.8 m from the camera
+}
+
+TEST(DetectSeedsOnPlane, GivesNoSeedOnAFlatTable) {
+  const PinholeCamera cam = SmallCamera();
+  const cv::Mat depth = TableDepth(cam, [](int, int) { return 0.0; }, 2);
+  const SegmentParams p;
+  const SeedResult r = PlaneSeeds(cam, Compute(cam, depth, p), p);
+  EXPECT_EQ(r.objects, 0);
+  EXPECT_EQ(cv::countNonZero(r.seeds == kBackgroundSeed), depth.rows * depth.cols);
+}
+
+TEST(DetectSeedsOnPlane, GivesTwoSeedsToTwoTouchingObjects) {
+  const PinholeCamera cam = SmallCamera();
+  const cv::Rect a(90, 80, 60, 60), b(150, 80, 60, 60);  // sharing the edge x = 150
+  const cv::Mat depth = TableDepth(
+      cam,
+      [&](int x, int y) {
+        if (a.contains({x, y})) return 0.04;
+        if (b.contains({x, y})) return 0.09;
+        return 0.0;
+      },
+      3);
+  const SegmentParams p;
+  const SeedResult r = PlaneSeeds(cam, Compute(cam, depth, p), p);
+  ASSERT_EQ(r.objects, 2);
+  const std::uint16_t ia = r.seeds.at<std::uint16_t>(110, 120);
+  const std::uint16_t ib = r.seeds.at<std::uint16_t>(110, 180);
+  EXPECT_GE(ia, 1);
+  EXPECT_GE(ib, 1);
+  EXPECT_NE(ia, ib);
+  EXPECT_NE(ia, kBackgroundSeed);
+  EXPECT_NE(ib, kBackgroundSeed);
+}
+
+TEST(DetectSeedsOnPlane, DropsSpecksSmallerThanTheMinimumSeed) {
+  const PinholeCamera cam = SmallCamera();
+  const cv::Rect speck(150, 100, 6, 6);  // 36 px, 2 cm high
+  const cv::Mat depth =
+      TableDepth(cam, [&](int x, int y) { return speck.contains({x, y}) ? 0.02 : 0.0; }, 4);
+  const SegmentParams p;
+  EXPECT_EQ(PlaneSeeds(cam, Compute(cam, depth, p), p).objects, 0);
+}
+
+TEST(SegmentParams, ValidatesTheSeedMethodAndPlaneOptions) {
+  SegmentParams p;
+  std::string e;
+  EXPECT_TRUE(SetSegmentParam(&p, "seed_method", 0, &e)) << e;
+  EXPECT_EQ(p.seed_method, SeedMethod::kContours);
+  EXPECT_FALSE(SetSegmentParam(&p, "seed_method", 2, &e));
+  SegmentParams q;
+  q.plane_inlier_m = 0;
+  EXPECT_FALSE(q.IsValid(&e));
+  EXPECT_NE(e.find("plane_inlier_m"), std::string::npos);
+  q = SegmentParams{};
+  q.plane_max_height_m = 0.001;
+  EXPECT_FALSE(q.IsValid(&e));
+  q = SegmentParams{};
+  q.plane_max_planes = 0;
+  EXPECT_FALSE(q.IsValid(&e));
+}
+
+}  // namespace
+}  // namespace armeye
