@@ -142,9 +142,15 @@ const RealScene& LoadedScene(std::size_t i) {
   return s;
 }
 
-void BM_SegmentPipeline(benchmark::State& state, std::size_t i) {
+// segment_pipeline/<scene>: the defaults (supporting-plane seeds); segment_pipeline_contours/
+// <scene>: the thesis' contour seeds (SeedMethod::kContours, min_object_px 0), the before case.
+void BM_SegmentPipelineWith(benchmark::State& state, std::size_t i, bool contours) {
   const RealScene& s = LoadedScene(i);
-  const SegmentParams params;
+  SegmentParams params;
+  if (contours) {
+    params.seed_method = SeedMethod::kContours;
+    params.min_object_px = 0;
+  }
   std::size_t objects = 0;
   for (auto _ : state) {
     const SegmentResult r = Segment(s.input, params);
@@ -153,6 +159,13 @@ void BM_SegmentPipeline(benchmark::State& state, std::size_t i) {
   }
   state.counters["objects"] = static_cast<double>(objects);
   state.counters["pixels"] = static_cast<double>(s.input.image.total());
+}
+
+void BM_SegmentPipeline(benchmark::State& state, std::size_t i) {
+  BM_SegmentPipelineWith(state, i, false);
+}
+void BM_SegmentPipelineContours(benchmark::State& state, std::size_t i) {
+  BM_SegmentPipelineWith(state, i, true);
 }
 
 void BM_MaxflowArmeyeReal(benchmark::State& state, std::size_t i) {
@@ -189,6 +202,10 @@ const bool kRegistered = [] {
     benchmark::RegisterBenchmark(("maxflow_bk/" + name).c_str(), BM_MaxflowBkReal, i)
         ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("segment_pipeline/" + name).c_str(), BM_SegmentPipeline, i)
+        ->Unit(benchmark::kMillisecond)
+        ->MeasureProcessCPUTime();
+    benchmark::RegisterBenchmark(("segment_pipeline_contours/" + name).c_str(),
+                                 BM_SegmentPipelineContours, i)
         ->Unit(benchmark::kMillisecond)
         ->MeasureProcessCPUTime();
   }

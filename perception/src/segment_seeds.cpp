@@ -205,24 +205,33 @@ void LeafCores(const cv::Mat& region, const cv::Mat& D, float level, double neck
   cv::Mat current = region;
   double max_d = 0;
   cv::minMaxLoc(D, nullptr, &max_d, nullptr, nullptr, region);
-  for (float r = level + 1.0f; r < max_d; r += 1.0f) {
+  // A significant piece at level r needs a maximum >= neck_ratio * r, so r <= max_d / neck_ratio.
+  for (float r = level + 1.0f; r * neck_ratio <= max_d; r += 1.0f) {
     cv::Mat cc, st, ce;
     const cv::Mat above = current & (D > r);
     const int nc = cv::connectedComponentsWithStats(above, cc, st, ce, 8, CV_32S);
-    std::vector<cv::Mat> pieces;
+    std::vector<float> piece_max(static_cast<std::size_t>(nc), 0.0f);
+    for (int y = 0; y < cc.rows; ++y) {
+      const int* l = cc.ptr<int>(y);
+      const float* d = D.ptr<float>(y);
+      for (int x = 0; x < cc.cols; ++x) {
+        if (l[x]) piece_max[static_cast<std::size_t>(l[x])] =
+            std::max(piece_max[static_cast<std::size_t>(l[x])], d[x]);
+      }
+    }
+    std::vector<int> pieces;
     for (int c = 1; c < nc; ++c) {
-      if (st.at<int>(c, cv::CC_STAT_AREA) < min_core_px) continue;
-      const cv::Mat piece = cc == c;
-      double piece_max = 0;
-      cv::minMaxLoc(D, nullptr, &piece_max, nullptr, nullptr, piece);
-      if (piece_max >= neck_ratio * r) pieces.push_back(piece);
+      if (st.at<int>(c, cv::CC_STAT_AREA) >= min_core_px &&
+          piece_max[static_cast<std::size_t>(c)] >= neck_ratio * r) {
+        pieces.push_back(c);
+      }
     }
     if (pieces.empty()) break;
     if (pieces.size() >= 2) {
-      for (const cv::Mat& p : pieces) LeafCores(p, D, r, neck_ratio, min_core_px, out);
+      for (const int c : pieces) LeafCores(cc == c, D, r, neck_ratio, min_core_px, out);
       return;
     }
-    current = pieces[0];
+    current = cv::Mat(cc == pieces[0]);  // a new buffer: `current` may share `region`'s
   }
   out->push_back(region);
 }
@@ -231,6 +240,7 @@ void LeafCores(const cv::Mat& region, const cv::Mat& D, float level, double neck
 // pixels given to the geodesically nearest core and a one-pixel gap where two cores meet.
 // CV_32S labels 1..*n-1.
 cv::Mat SplitAtNecks(const cv::Mat& inside, const SegmentParams& params, int* n) {
+  constexpr double kConvexSolidity = 0.95;  // area / convex-hull area of a region without a neck
   cv::Mat cc, st, ce;
   const int nc = cv::connectedComponentsWithStats(inside, cc, st, ce, 4, CV_32S);
   cv::Mat labels(inside.size(), CV_32S, cv::Scalar(0));
@@ -248,6 +258,18 @@ cv::Mat SplitAtNecks(const cv::Mat& inside, const SegmentParams& params, int* n)
     const cv::Mat comp = cc(box) == c;
     cv::Mat lab = labels(box);
     if (st.at<int>(c, cv::CC_STAT_AREA) < params.min_seed_px) {
+      lab.setTo(next++, comp);
+      continue;
+    }
+    // A convex region has no neck: skip the level search when the region fills its hull.
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(comp.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+    std::vector<cv::Point> all_pts;
+    for (const auto& c : contours) all_pts.insert(all_pts.end(), c.begin(), c.end());
+    std::vector<cv::Point> hull;
+    if (!all_pts.empty()) cv::convexHull(all_pts, hull);
+    const double hull_area = hull.size() >= 3 ? cv::contourArea(hull) : 0.0;
+    if (hull_area > 0 && st.at<int>(c, cv::CC_STAT_AREA) >= kConvexSolidity * hull_area) {
       lab.setTo(next++, comp);
       continue;
     }
