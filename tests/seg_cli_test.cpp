@@ -59,5 +59,25 @@ TEST(SegmentCli, NamesTheBadInputInOneLine) {
   fs::remove_all(out);
 }
 
+TEST(SegmentCli, ChecksTheSeedMethodAndParameterOverridesInOneLine) {
+  const fs::path out = fs::temp_directory_path() / ("seg_cli_set_" + std::to_string(::getpid()));
+  const std::string frame = "segment --rgb " + Quote(kUois / "rgb_0002.png") + " --depth-mm " +
+                            Quote(kUois / "depth_0002.png") + " --camera " +
+                            Quote(kUois / "camera.yaml") + " --out " + Quote(out);
+  auto r = RunCli(frame + " --set no_such_key=1");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("no_such_key"), std::string::npos) << r.err;
+  r = RunCli(frame + " --set plane_neck_ratio=abc");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("not a number"), std::string::npos) << r.err;
+  r = RunCli(frame + " --set plane_inlier_m=0");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("plane_inlier_m"), std::string::npos) << r.err;
+  r = RunCli(frame + " --seeds watershed");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_FALSE(fs::exists(out / "labels.png"));
+  fs::remove_all(out);
+}
+
 }  // namespace
 }  // namespace armeye

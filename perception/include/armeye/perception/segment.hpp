@@ -1,8 +1,9 @@
 // Object segmentation from appearance and geometry (thesis chapter 3): every object on the
 // table, found without user input, cut out of the reference view.
 //
-// Pipeline (figure 3.1): features (features.hpp) -> seeds from closed contours of depth edges and
-// negative-curvature creases (3.3) -> for each seed, object and background models (3.4:
+// Pipeline (figure 3.1): features (features.hpp) -> seeds from the supporting plane
+// (SeedMethod::kPlane, default; DetectSeedsOnPlane) or from closed contours of depth edges and
+// negative-curvature creases (3.3, SeedMethod::kContours; DetectSeeds) -> for each seed, object and background models (3.4:
 // colour histograms, a 5-component GMM on texture, a 2-component GMM on curvature) and the
 // Mahalanobis-like pairwise term (3.5) -> one binary graph cut per object with GridMaxFlow
 // (seeds as hard constraints) -> an instance label map, per-object clouds and boxes.
