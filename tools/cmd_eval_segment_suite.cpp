@@ -41,20 +41,9 @@ struct SuiteOptions {
 
 // --ch4-set name=value: one key of oneclick_params.yaml (SetOneClickOption), over the file's.
 void ApplyOneClickSetting(const std::string& kv, OneClickOptions* o) {
-  const auto eq = kv.find('=');
-  if (eq == std::string::npos) {
-    throw std::runtime_error("eval segment-suite: --ch4-set '" + kv + "': expected name=value");
-  }
-  double v = 0;
-  try {
-    std::size_t used = 0;
-    v = std::stod(kv.substr(eq + 1), &used);
-    if (used != kv.size() - eq - 1) throw std::invalid_argument("trailing characters");
-  } catch (const std::exception&) {
-    throw std::runtime_error("eval segment-suite: --ch4-set '" + kv + "': value is not a number");
-  }
-  std::string error;
-  if (!SetOneClickOption(o, kv.substr(0, eq), v, &error))
+  std::string key, error;
+  const double v = ParseKeyValue("eval segment-suite: --ch4-set", kv, &key);
+  if (!SetOneClickOption(o, key, v, &error))
     throw std::runtime_error("eval segment-suite: --ch4-set: " + error +
                              " (configs/oneclick_params.yaml lists the keys)");
 }

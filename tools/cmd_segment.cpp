@@ -31,6 +31,7 @@ struct SegmentCliOptions {
   bool gt_depth = false;
   std::string params;
   std::string oneclick_params;
+  SegmentOverrides overrides;
   std::string rgb;
   std::string depth_mm;
   std::string camera;
@@ -245,6 +246,7 @@ void SetupSegment(CLI::App& app, Run& run) {
   app.add_option("--oneclick-params", opt->oneclick_params,
                  "One-click mode: parameters of ch4 and bk2010 (configs/oneclick_params.yaml lists "
                  "every key)");
+  AddSegmentOverrideOptions(app, &opt->overrides);
   app.add_option("--rgb", opt->rgb, "RGB-D mode: colour image (no scan)");
   app.add_option("--depth-mm", opt->depth_mm, "RGB-D mode: registered uint16 depth in mm");
   app.add_option("--camera", opt->camera, "RGB-D mode: camera.yaml (width height fx fy cx cy)");
@@ -272,7 +274,7 @@ void SetupSegment(CLI::App& app, Run& run) {
     if (!opt->oneclick_params.empty() && opt->seed.empty())
       throw std::runtime_error("--oneclick-params: needs --seed U,V (one-click mode)");
     OneClickOptions oc = ReadOneClickOptionsFile(opt->oneclick_params);
-    const SegmentParams params = ReadSegmentParamsFile(opt->params);
+    const SegmentParams params = ReadSegmentParams(opt->params, opt->overrides);
     SegmentInput in;
     std::string source, depth_source, name;
     if (!opt->rgb.empty()) {
@@ -379,12 +381,20 @@ void SetupSegment(CLI::App& app, Run& run) {
     }
     nlohmann::json timings = nlohmann::json::object();
     for (const auto& [stage, s] : r.timings_s) timings[stage] = s;
+    nlohmann::json planes = nlohmann::json::array();
+    for (const Eigen::Vector4d& pl : r.seeds.planes_camera) {
+      planes.push_back({pl[0], pl[1], pl[2], pl[3]});
+    }
+    const std::string seed_method = params.seed_method == SeedMethod::kPlane ? "plane" : "contours";
     const nlohmann::json j = {{"scan", name},
                               {"width", r.labels.cols},
                               {"height", r.labels.rows},
                               {"depth", depth_source},
                               {"frame", opt->rgb.empty() ? "base" : "camera"},
                               {"seeds", r.seeds.objects},
+                              {"seed_method", seed_method},
+                              {"support_planes_camera", planes},
+                              {"plane_sigma_1m_m", r.seeds.plane_sigma_1m_m},
                               {"thresholds",
                                {{"depth_gradient", r.seeds.depth_gradient_threshold},
                                 {"negative_curvature", r.seeds.curvature_threshold}}},
@@ -401,7 +411,8 @@ void SetupSegment(CLI::App& app, Run& run) {
     }
     std::cout << std::fixed << std::setprecision(3) << "scan     " << name << "\n"
               << "depth    " << depth_source << "\n"
-              << "seeds    " << r.seeds.objects << " (thresholds: depth gradient "
+              << "seeds    " << r.seeds.objects << " (" << seed_method << "; support planes "
+              << r.seeds.planes_camera.size() << "; thresholds: depth gradient "
               << r.seeds.depth_gradient_threshold << ", negative curvature "
               << r.seeds.curvature_threshold << ")\n"
               << "objects  " << r.objects.size() << "\n";
