@@ -246,7 +246,9 @@ bool V4l2Camera::Convert(const Buffer& b, std::size_t bytesused, cv::Mat* out) c
   const auto* src = static_cast<const std::uint8_t*>(b.data);
   if (bytesused > b.length) return false;
   if (pixfmt_ == V4L2_PIX_FMT_MJPEG) {
-    if (bytesused < 4 || src[0] != 0xFF || src[1] != 0xD8) return false;  // no SOI marker
+    // SOI and the next marker's 0xFF, the signature OpenCV's JPEG decoder claims: without it
+    // imdecode offers the bytes to its other decoders (GDCM asserts on "DICM" at offset 128).
+    if (bytesused < 4 || src[0] != 0xFF || src[1] != 0xD8 || src[2] != 0xFF) return false;
     const cv::Mat raw(1, static_cast<int>(bytesused), CV_8UC1, const_cast<std::uint8_t*>(src));
     cv::Mat img;
     try {

@@ -172,6 +172,26 @@ TEST(V4l2Camera, SkipsFramesExposedBeforeTheRequestAndCorruptFrames) {
   EXPECT_NE(st.message().find("dropped 1 older than requested"), std::string::npos) << st.message();
 }
 
+// Found by tests/fuzz/fuzz_v4l2_buffers: an MJPEG buffer "FF D8" + not a marker, with "DICM" at
+// offset 128, went to OpenCV's DICOM decoder, which asserted and aborted the process.
+TEST(V4l2Camera, AnMjpegBufferThatIsNoJpegIsACorruptFrameNotACrash) {
+  FakeV4l2Device::Config c;
+  c.formats = {V4L2_PIX_FMT_MJPEG};
+  Rig rig(c);
+  ASSERT_TRUE(rig.cam->Open());
+  std::vector<std::uint8_t> dicom(200, 0xFF);
+  dicom[1] = 0xD8;
+  dicom[2] = 0x01;
+  const char magic[] = "DICM";
+  std::copy(magic, magic + 4, dicom.begin() + 128);
+  const std::int64_t now = MonotonicNowNs();
+  ASSERT_TRUE(rig.dev->Deliver(dicom, now + 1000));
+  CameraFrame f;
+  const Status st = rig.cam->Grab(now, 0.05, &f);
+  EXPECT_FALSE(st);  // no good frame arrived; the process is still here
+  EXPECT_EQ(rig.dev->queued(), 4u);
+}
+
 // Found by tests/fuzz/fuzz_v4l2_buffers: a negative driver stamp overflowed the conversion.
 TEST(V4l2Camera, AGarbageDriverTimestampFallsBackToTheDequeueTime) {
   FakeV4l2Device::Config c;

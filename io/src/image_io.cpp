@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <vector>
 
@@ -16,9 +17,31 @@ std::runtime_error Error(const std::filesystem::path& path, const std::string& w
   return std::runtime_error(path.string() + ": " + what);
 }
 
+// The formats armeye reads, by their first bytes: PNG, JPEG, PNM (P1-P6), BMP, TIFF. cv::imread
+// offers any other file to every decoder it has, and some abort the process on hostile input
+// (GDCM asserts on "DICM" at offset 128), so those are refused before it runs.
+bool KnownImageSignature(const std::filesystem::path& path) {
+  unsigned char b[8] = {};
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return false;
+  const std::size_t n = std::fread(b, 1, sizeof b, f);
+  std::fclose(f);
+  static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', 0x0D, 0x0A, 0x1A, 0x0A};
+  if (n >= 8 && std::equal(b, b + 8, kPng)) return true;
+  if (n >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) return true;
+  if (n >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6') return true;
+  if (n >= 2 && b[0] == 'B' && b[1] == 'M') return true;
+  if (n >= 4 && ((b[0] == 'I' && b[1] == 'I' && b[2] == 42 && b[3] == 0) ||
+                 (b[0] == 'M' && b[1] == 'M' && b[2] == 0 && b[3] == 42)))
+    return true;
+  return false;
+}
+
 cv::Mat ReadRaw(const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(path, "file not found");
+  if (!KnownImageSignature(path))
+    throw Error(path, "not a PNG, JPEG, PNM, BMP or TIFF image (corrupt or unsupported format)");
   cv::Mat m;
   try {
     m = cv::imread(path.string(), cv::IMREAD_UNCHANGED);

@@ -58,6 +58,26 @@ TEST(ConfidencePng, RoundTripsToTheNearestOf256LevelsAndRefusesSixteenBits) {
   fs::remove(p);
 }
 
+// cv::imread offers unknown files to every decoder; GDCM aborts on "DICM" at offset 128.
+TEST(ReadImage8, RefusesAFileOfNoFormatItReadsWithOneLineInsteadOfDecodingIt) {
+  const fs::path p = Tmp("dicom.png");
+  std::string bytes(200, '\xff');
+  bytes.replace(128, 4, "DICM");
+  std::ofstream(p, std::ios::binary) << bytes;
+  for (const auto& read : {+[](const fs::path& f) { ReadImage8(f); },
+                           +[](const fs::path& f) { ReadDepthPng(f, 0.001); },
+                           +[](const fs::path& f) { ReadLabelsPng(f); }}) {
+    try {
+      read(p);
+      ADD_FAILURE() << "accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("dicom.png: not a PNG, JPEG"), std::string::npos)
+          << e.what();
+    }
+  }
+  fs::remove(p);
+}
+
 TEST(ColorizeDepth, PaintsUnknownPixelsBlack) {
   cv::Mat d(8, 8, CV_32F, cv::Scalar(1.0f));
   d(cv::Rect(0, 0, 4, 8)).setTo(2.0f);
