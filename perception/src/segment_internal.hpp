@@ -71,6 +71,16 @@ void ComputeTextureFeature(const cv::Mat& image, const SegmentParams& params,
                            std::vector<std::pair<std::string, double>>* timings, int downsample = 2,
                            int pca_samples = 20000);
 
+/// Scatter matrix sum (p - mean)(p - mean)^T of non-empty `points`; their mean in *mean.
+inline Eigen::Matrix3d Scatter(const std::vector<Eigen::Vector3d>& points, Eigen::Vector3d* mean) {
+  *mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) *mean += p;
+  *mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) C += (p - *mean) * (p - *mean).transpose();
+  return C;
+}
+
 /// PCA box of points (extents from the 1st to the 99th percentile along each axis).
 OrientedBox PcaBox(const std::vector<Eigen::Vector3d>& points);
 

@@ -259,12 +259,8 @@ OrientedBox segment_detail::PcaBox(const std::vector<Eigen::Vector3d>& pts) {
     if (!pts.empty()) box.center_m = pts[0];
     return box;
   }
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : pts) mean += p;
-  mean /= static_cast<double>(pts.size());
-  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-  for (const auto& p : pts) C += (p - mean) * (p - mean).transpose();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+  Eigen::Vector3d mean;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(Scatter(pts, &mean));
   Eigen::Matrix3d axes;
   axes.row(0) = es.eigenvectors().col(2).transpose();
   axes.row(1) = es.eigenvectors().col(1).transpose();

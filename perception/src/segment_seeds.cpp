@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "armeye/perception/segment.hpp"
+#include "segment_internal.hpp"
 
 namespace armeye {
 namespace {
@@ -143,12 +144,8 @@ bool PlaneThrough(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eige
 
 // Least-squares plane of points (smallest eigenvector of their covariance).
 Eigen::Vector4d FitPlaneLsq(const std::vector<Eigen::Vector3d>& pts) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : pts) mean += p;
-  mean /= static_cast<double>(pts.size());
-  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-  for (const auto& p : pts) C += (p - mean) * (p - mean).transpose();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+  Eigen::Vector3d mean;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(segment_detail::Scatter(pts, &mean));
   const Eigen::Vector3d n = es.eigenvectors().col(0);
   Eigen::Vector4d plane;
   plane << n, -n.dot(mean);
@@ -429,16 +426,21 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
   };
   // Noise model: sigma(z) = s z^2 (z in metres); the MSAC threshold is plane_inlier_m z^2.
   const int step = params.plane_sample_step_px;
+  // The points of `mask` on the sampling grid, with their MSAC thresholds.
+  auto grid_sample = [&](const cv::Mat& mask, std::vector<Eigen::Vector3d>* pts_out,
+                         std::vector<double>* thr_out) {
+    for (int y = step / 2; y < size.height; y += step) {
+      for (int x = step / 2; x < size.width; x += step) {
+        if (!mask.at<std::uint8_t>(y, x)) continue;
+        const Eigen::Vector3d p = point(x, y);
+        pts_out->push_back(p);
+        thr_out->push_back(params.plane_inlier_m * p.z() * p.z());
+      }
+    }
+  };
   std::vector<Eigen::Vector3d> sample;
   std::vector<double> thr;
-  for (int y = step / 2; y < size.height; y += step) {
-    for (int x = step / 2; x < size.width; x += step) {
-      if (!valid.at<std::uint8_t>(y, x)) continue;
-      const Eigen::Vector3d p = point(x, y);
-      sample.push_back(p);
-      thr.push_back(params.plane_inlier_m * p.z() * p.z());
-    }
-  }
+  grid_sample(valid, &sample, &thr);
   Eigen::Vector4d dominant;
   if (!FitPlaneMsac(sample, thr, params.plane_iterations, 0x5eed5u, &dominant)) {
     r.candidates = cv::Mat(size, CV_8U, cv::Scalar(0));
@@ -485,14 +487,7 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
   for (int k = 1; k < params.plane_max_planes && min_area_m2 > 0; ++k) {
     std::vector<Eigen::Vector3d> cs;
     std::vector<double> ct;
-    for (int y = step / 2; y < size.height; y += step) {
-      for (int x = step / 2; x < size.width; x += step) {
-        if (!candidates.at<std::uint8_t>(y, x)) continue;
-        const Eigen::Vector3d p = point(x, y);
-        cs.push_back(p);
-        ct.push_back(params.plane_inlier_m * p.z() * p.z());
-      }
-    }
+    grid_sample(candidates, &cs, &ct);
     if (cs.size() < 50) break;
     Eigen::Vector4d plane;
     if (!FitPlaneMsac(cs, ct, params.plane_iterations, 0x5eed5u + static_cast<unsigned>(k), &plane))
