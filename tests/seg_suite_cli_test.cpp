@@ -34,8 +34,9 @@ TEST(EvalSegmentSuiteCli, ChecksTheTuningOverridesBeforeAnyOutput) {
 }
 
 TEST(EvalSegmentSuiteCli, ReadsTheOneClickParameterFileBeforeAnyOutput) {
-  auto r = RunCli("eval segment-suite /nonexistent-suite --methods ch4 --oneclick-params "
-                  "/nonexistent/oneclick.yaml");
+  auto r = RunCli(
+      "eval segment-suite /nonexistent-suite --methods ch4 --oneclick-params "
+      "/nonexistent/oneclick.yaml");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_TRUE(r.out.empty()) << r.out;
   EXPECT_NE(r.err.find("/nonexistent/oneclick.yaml: cannot read parameters"), std::string::npos)

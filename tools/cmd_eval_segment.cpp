@@ -208,8 +208,8 @@ int RunSuite(const EvalSegmentOptions& opt) {
       in.depth_m = scan.ref().gt_depth_m;
       if (in.depth_m.empty()) throw std::runtime_error(dir.string() + ": no reference gt depth");
     } else {
-      const fs::path cached =
-          opt.depth_cache.empty() ? fs::path()
+      const fs::path cached = opt.depth_cache.empty()
+                                  ? fs::path()
                                   : fs::path(opt.depth_cache) / (dir.filename().string() + ".f32");
       if (!cached.empty() && fs::exists(cached)) {
         in.depth_m = ReadDepthCache(cached.string(), scan.camera.size());
@@ -253,10 +253,15 @@ int RunSuite(const EvalSegmentOptions& opt) {
     }
     per_scan.push_back(row);
   }
-  nlohmann::json j = {{"suite", opt.suite}, {"split", opt.split}, {"depth", opt.depth},
-                      {"T", params.T},      {"nu", params.nu},    {"scans", per_scan},
-                      {"seed_method", params.seed_method == SeedMethod::kPlane ? "plane" : "contours"},
-                      {"ours", ours.Json()}};
+  nlohmann::json j = {
+      {"suite", opt.suite},
+      {"split", opt.split},
+      {"depth", opt.depth},
+      {"T", params.T},
+      {"nu", params.nu},
+      {"scans", per_scan},
+      {"seed_method", params.seed_method == SeedMethod::kPlane ? "plane" : "contours"},
+      {"ours", ours.Json()}};
   if (opt.grabcut) j["grabcut"] = grab.Json();
   if (opt.json) {
     PrintJson(j);

@@ -121,8 +121,9 @@ HandleRun RunHandle(const Scan& scan, const std::string& scan_path, const Handle
     run.points_base_m = DepthToPointsBase(depth_m, run.camera, scan.ref().T_base_camera);
   if (job.min_confidence > 0.0) {
     if (run.confidence.empty())
-      throw std::runtime_error("--min-confidence needs a confidence: reconstructed depth, or "
-                               "--depth with --confidence");
+      throw std::runtime_error(
+          "--min-confidence needs a confidence: reconstructed depth, or "
+          "--depth with --confidence");
     run.points_base_m.setTo(cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()),
                             run.confidence < job.min_confidence);
   }

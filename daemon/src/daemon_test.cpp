@@ -261,8 +261,9 @@ TEST(DaemonConfig, ShippedDaemonYamlHasOnlyKnownWellTypedKeys) {
   EXPECT_EQ(c.arm.joints.size(), 5u);
   EXPECT_EQ(c.queue_capacity, 4);
   EXPECT_EQ(c.processing.oneclick_params.filename(), "oneclick_params.yaml");
-  const std::vector<std::string> late = c.Problems(AvailableDepthMethods(), AvailableHandleMethods(),
-                                                   AvailableObjectMethods(), AvailablePixelMethods());
+  const std::vector<std::string> late =
+      c.Problems(AvailableDepthMethods(), AvailableHandleMethods(), AvailableObjectMethods(),
+                 AvailablePixelMethods());
   EXPECT_TRUE(late.empty()) << late.front();
 }
 

@@ -124,7 +124,8 @@ bool SegmentParams::IsValid(std::string* error) const {
   if (!(plane_support_min_area_m2 >= 0) || !std::isfinite(plane_support_min_area_m2)) {
     return fail("plane_support_min_area_m2 must be >= 0");
   }
-  if (plane_max_planes < 1 || plane_max_planes > 8) return fail("plane_max_planes must be in [1, 8]");
+  if (plane_max_planes < 1 || plane_max_planes > 8)
+    return fail("plane_max_planes must be in [1, 8]");
   if (!(plane_neck_ratio >= 0) || !std::isfinite(plane_neck_ratio)) {
     return fail("plane_neck_ratio must be >= 0");
   }

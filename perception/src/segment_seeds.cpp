@@ -192,7 +192,6 @@ bool FitPlaneMsac(const std::vector<Eigen::Vector3d>& pts, const std::vector<dou
   return true;
 }
 
-
 // Leaf cores of a region (CV_8U mask, in the component's box) under the distance transform D:
 // the region is eroded level by level (D > level); when it falls into two or more significant
 // pieces (area >= min_core_px and a maximum of D >= neck_ratio * level, i.e. fat pieces joined by
@@ -212,8 +211,9 @@ void LeafCores(const cv::Mat& region, const cv::Mat& D, float level, double neck
       const int* l = cc.ptr<int>(y);
       const float* d = D.ptr<float>(y);
       for (int x = 0; x < cc.cols; ++x) {
-        if (l[x]) piece_max[static_cast<std::size_t>(l[x])] =
-            std::max(piece_max[static_cast<std::size_t>(l[x])], d[x]);
+        if (l[x])
+          piece_max[static_cast<std::size_t>(l[x])] =
+              std::max(piece_max[static_cast<std::size_t>(l[x])], d[x]);
       }
     }
     std::vector<int> pieces;
@@ -323,7 +323,6 @@ cv::Mat SplitAtNecks(const cv::Mat& inside, const SegmentParams& params, int* n)
   return labels;
 }
 
-
 // Seeds that are parts of one object (a mug's inside and outside, a can's top and side, split
 // at a convex rim) are merged: for two seeds, the zone within `gap_px` of both is examined; when
 // fewer than `max_fraction` of its pixels are a depth edge (relative gradient above the seeds'
@@ -335,15 +334,16 @@ void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, d
   if (n < 2 || max_fraction <= 0) return;
   const cv::Rect all(0, 0, r->seeds.cols, r->seeds.rows);
   const int g = static_cast<int>(std::ceil(gap_px));
-  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * g + 1, 2 * g + 1));
+  const cv::Mat kernel =
+      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * g + 1, 2 * g + 1));
   std::vector<cv::Rect> box(static_cast<std::size_t>(n + 1));
   std::vector<cv::Mat> grown(static_cast<std::size_t>(n + 1));  // dilated seed, on box
   for (int id = 1; id <= n; ++id) {
     const cv::Rect b = cv::boundingRect(r->seeds == id);
     box[static_cast<std::size_t>(id)] =
         cv::Rect(b.x - g, b.y - g, b.width + 2 * g, b.height + 2 * g) & all;
-    cv::dilate(r->seeds(box[static_cast<std::size_t>(id)]) == id, grown[static_cast<std::size_t>(id)],
-               kernel);
+    cv::dilate(r->seeds(box[static_cast<std::size_t>(id)]) == id,
+               grown[static_cast<std::size_t>(id)], kernel);
   }
   std::vector<int> parent(static_cast<std::size_t>(n + 1));
   for (int i = 0; i <= n; ++i) parent[static_cast<std::size_t>(i)] = i;
@@ -373,7 +373,8 @@ void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, d
   int next = 0;
   for (int id = 1; id <= n; ++id) {
     const int root = find(id);
-    if (!remap[static_cast<std::size_t>(root)]) remap[static_cast<std::size_t>(root)] = static_cast<std::uint16_t>(++next);
+    if (!remap[static_cast<std::size_t>(root)])
+      remap[static_cast<std::size_t>(root)] = static_cast<std::uint16_t>(++next);
     remap[static_cast<std::size_t>(id)] = remap[static_cast<std::size_t>(root)];
   }
   for (int y = 0; y < r->seeds.rows; ++y) {
@@ -456,8 +457,8 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
   }
   double sigma_1m = params.plane_inlier_m / 3.0;
   if (scaled.size() > 10) {
-    std::nth_element(scaled.begin(), scaled.begin() + static_cast<std::ptrdiff_t>(scaled.size() / 2),
-                     scaled.end());
+    std::nth_element(scaled.begin(),
+                     scaled.begin() + static_cast<std::ptrdiff_t>(scaled.size() / 2), scaled.end());
     sigma_1m = 1.4826 * scaled[scaled.size() / 2];
   }
   r.plane_sigma_1m_m = sigma_1m;
@@ -512,7 +513,8 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
     }
     int best = 0;
     for (int c = 1; c < nc; ++c) {
-      if (!best || area[static_cast<std::size_t>(c)] > area[static_cast<std::size_t>(best)]) best = c;
+      if (!best || area[static_cast<std::size_t>(c)] > area[static_cast<std::size_t>(best)])
+        best = c;
     }
     if (!best || area[static_cast<std::size_t>(best)] < min_area_m2) break;
     const cv::Mat region = cc == best;

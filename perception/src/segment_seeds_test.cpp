@@ -75,14 +75,14 @@ TEST(DetectSeedsOnPlane, FindsAnObjectWhoseBaseContourIsOpen) {
   const PinholeCamera cam = SmallCamera();
   const cv::Rect box(120, 80, 70, 60);
   // A 4 cm object whose sides ramp over 15 px: no depth step and a weak crease at its base.
-  const cv::Mat depth =
-      TableDepth(cam, [&](int x, int y) { return 0.04 * Ramp(x, y, box, 15.0); }, 1);
+  const cv::Mat depth = TableDepth(
+      cam, [&](int x, int y) { return 0.04 * Ramp(x, y, box, 15.0); }, 1);
   const SegmentParams p;
   const Features f = Compute(cam, depth, p);
   const SeedResult r = PlaneSeeds(cam, f, p);
   ASSERT_EQ(r.objects, 1);
-  EXPECT_EQ(r.seeds.at<std::uint16_t>(110, 155), 1);                    // the object's middle
-  EXPECT_EQ(r.seeds.at<std::uint16_t>(20, 20), kBackgroundSeed);       // the table far away
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(110, 155), 1);              // the object's middle
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(20, 20), kBackgroundSeed);  // the table far away
   // Every seed pixel lies on the object.
   cv::Mat on_object(depth.size(), CV_8U, cv::Scalar(0));
   on_object(box).setTo(255);
@@ -93,7 +93,8 @@ TEST(DetectSeedsOnPlane, FindsAnObjectWhoseBaseContourIsOpen) {
 
 TEST(DetectSeedsOnPlane, GivesNoSeedOnAFlatTable) {
   const PinholeCamera cam = SmallCamera();
-  const cv::Mat depth = TableDepth(cam, [](int, int) { return 0.0; }, 2);
+  const cv::Mat depth = TableDepth(
+      cam, [](int, int) { return 0.0; }, 2);
   const SegmentParams p;
   const SeedResult r = PlaneSeeds(cam, Compute(cam, depth, p), p);
   EXPECT_EQ(r.objects, 0);
@@ -126,8 +127,12 @@ TEST(DetectSeedsOnPlane, GivesTwoSeedsToTwoTouchingObjects) {
 TEST(DetectSeedsOnPlane, DropsSpecksSmallerThanTheMinimumSeed) {
   const PinholeCamera cam = SmallCamera();
   const cv::Rect speck(150, 100, 6, 6);  // 36 px, 2 cm high
-  const cv::Mat depth =
-      TableDepth(cam, [&](int x, int y) { return speck.contains({x, y}) ? 0.02 : 0.0; }, 4);
+  const cv::Mat depth = TableDepth(
+      cam,
+      [&](int x, int y) {
+        return speck.contains({x, y}) ? 0.02 : 0.0;
+      },
+      4);
   const SegmentParams p;
   EXPECT_EQ(PlaneSeeds(cam, Compute(cam, depth, p), p).objects, 0);
 }

@@ -3,10 +3,10 @@
 //
 // Pipeline (figure 3.1): features (features.hpp) -> seeds from the supporting plane
 // (SeedMethod::kPlane, default; DetectSeedsOnPlane) or from closed contours of depth edges and
-// negative-curvature creases (3.3, SeedMethod::kContours; DetectSeeds) -> for each seed, object and background models (3.4:
-// colour histograms, a 5-component GMM on texture, a 2-component GMM on curvature) and the
-// Mahalanobis-like pairwise term (3.5) -> one binary graph cut per object with GridMaxFlow
-// (seeds as hard constraints) -> an instance label map, per-object clouds and boxes.
+// negative-curvature creases (3.3, SeedMethod::kContours; DetectSeeds) -> for each seed, object and
+// background models (3.4: colour histograms, a 5-component GMM on texture, a 2-component GMM on
+// curvature) and the Mahalanobis-like pairwise term (3.5) -> one binary graph cut per object with
+// GridMaxFlow (seeds as hard constraints) -> an instance label map, per-object clouds and boxes.
 //
 // Inputs: SegmentInput (reference appearance image, reference depth in metres with NaN unknown,
 // the camera the depth is on, T_base_camera) and SegmentParams. Outputs: SegmentResult. Pure
@@ -72,7 +72,7 @@ struct SegmentParams {
   int depth_median_ksize = 5;
   SeedMethod seed_method = SeedMethod::kPlane;  ///< params.yaml `seed_method`: 0 contours, 1 plane
   // --- supporting-plane seeds (SeedMethod::kPlane) ---
-  int plane_iterations = 300;  ///< MSAC hypotheses per plane
+  int plane_iterations = 300;    ///< MSAC hypotheses per plane
   int plane_sample_step_px = 4;  ///< the plane is fitted on every n-th pixel in x and y
   /// MSAC inlier threshold at 1 m depth, scaled by z^2 (stereo depth noise grows as z^2).
   double plane_inlier_m = 0.006;
@@ -94,7 +94,8 @@ struct SegmentParams {
   /// at least this many times fatter (maximum distance to the region's edge) than the erosion
   /// depth is split into one seed per piece (watershed on the distance transform); 0 = off.
   double plane_neck_ratio = 2.0;
-  int plane_neck_min_core_px = 300;  ///< a piece of the eroded region smaller than this is no object
+  int plane_neck_min_core_px =
+      300;  ///< a piece of the eroded region smaller than this is no object
   /// Two seeds whose facing zone (pixels within plane_merge_gap_px of both) has fewer than this
   /// fraction of depth-edge or concave-crease pixels are one object (a convex rim) and merge;
   /// 0 = off.
@@ -139,7 +140,7 @@ struct SeedResult {
   int objects = 0;
   // SeedMethod::kPlane only (camera frame: n . p + d = 0, n toward the camera, d > 0).
   std::vector<Eigen::Vector4d> planes_camera;  ///< support planes, dominant first
-  double plane_sigma_1m_m = 0.0;  ///< robust height noise of the dominant plane at 1 m
+  double plane_sigma_1m_m = 0.0;               ///< robust height noise of the dominant plane at 1 m
   cv::Mat candidates;  ///< CV_8U 255 = above the support by the margin (before splitting)
 };
 

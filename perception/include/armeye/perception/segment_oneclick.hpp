@@ -62,9 +62,9 @@ struct OneClickOptions {
   /// Object seed: points this close to the seed point (thesis 4.1 gives no value; 2.5 cm chosen
   /// on the suite's training split, docs/seg.md: 1.5 cm sampled one face and under-segmented).
   double object_seed_radius_m = 0.025;
-  double background_inner_m = 0.12;     ///< background seed ring: outside this sphere ...
-  double background_outer_m = 0.15;     ///< ... and inside this one
-  double crop_margin_px = 12;           ///< the work window is the outer sphere's image + this
+  double background_inner_m = 0.12;  ///< background seed ring: outside this sphere ...
+  double background_outer_m = 0.15;  ///< ... and inside this one
+  double crop_margin_px = 12;        ///< the work window is the outer sphere's image + this
   /// No valid depth within 2 px of the click: seed at the nearest pixel with depth this close
   /// (0 = never; the click is then rejected).
   int seed_search_px = 10;
