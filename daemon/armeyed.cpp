@@ -14,6 +14,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "armeye/core/heap.hpp"
 #include "armeye/daemon/daemon.hpp"
 
 namespace {
@@ -84,6 +85,8 @@ int RunDaemon(const std::string& config_path, const std::string& state_dir_optio
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Before any thread allocates: each scan reuses the previous one's pages (core/heap.hpp).
+  armeye::RetainHeapForReuse();
   CLI::App app{"armeyed: the armeye service (scan requests over DDS, ROS 2 compatible)", "armeyed"};
   std::string config, state_dir;
   bool check = false;

@@ -6,10 +6,13 @@
 #include <memory>
 #include <sstream>
 
+#include "armeye/core/heap.hpp"
 #include "command.hpp"
 
 int main(int argc, char** argv) {
   using namespace armeye::cli;
+  // Suites reconstruct scan after scan: reuse the pages instead of re-faulting (core/heap.hpp).
+  armeye::RetainHeapForReuse();
   CLI::App app{"armeye: see what a mobile manipulator must grasp (door handles, unknown objects)",
                "armeye"};
   app.require_subcommand(1);
