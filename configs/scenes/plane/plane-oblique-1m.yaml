@@ -1,5 +1,5 @@
 # Plane suite (issue 4, thesis table D.1): the textured table alone, projector on, 17 frames 1 cm
-# apart, at 45 deg from 1.0 m (the distance of thesis table D.1)..
+# apart, at 45 deg from 1.0 m (the distance of thesis table D.1).
 # Written by hand with the tabletop suite's table material, light and projector.
 # Measure: armeye sim render-suite configs/scenes/plane --out /tmp/plane && scripts/eval-depth-suite /tmp/plane
 name: plane-oblique-1m
