@@ -26,6 +26,7 @@ struct ReconstructOptions {
   double sgm_p1 = DepthOptions{}.sgm_p1;
   double sgm_p2 = DepthOptions{}.sgm_p2;
   double min_confidence = DepthOptions{}.min_confidence;
+  bool no_plane_fill = false;
   bool json = false;
 };
 
@@ -60,6 +61,9 @@ void SetupReconstruct(CLI::App& app, Run& run) {
   app.add_option("--min-confidence", opt->min_confidence,
                  "fast: drop estimates whose confidence is below this (0..1; untextured guesses, "
                  "e.g. projector shadows, are at 0.1-0.4)");
+  app.add_flag("--no-plane-fill", opt->no_plane_fill,
+               "fast: leave untextured regions as matched instead of giving them the plane their "
+               "edges agree on (confidence 0.2 in confidence.png)");
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(
       "Writes depth.png (uint16 in the scan's depth_unit_m, 0 = none), confidence.png (8-bit, "
@@ -75,6 +79,7 @@ void SetupReconstruct(CLI::App& app, Run& run) {
     o.sgm_p1 = opt->sgm_p1;
     o.sgm_p2 = opt->sgm_p2;
     o.min_confidence = opt->min_confidence;
+    o.fill_flat_planes = !opt->no_plane_fill;
     std::string why;
     if (!o.IsValid(&why)) throw std::runtime_error("reconstruct: " + why);
     DepthResult r;

@@ -2,13 +2,15 @@
 // census costs fused over the best k views, 8-path semi-global aggregation on the coarsest level,
 // parabola sub-plane refinement, coarse-to-fine band refinement, a left-right check for two-view
 // scans, speckle removal and background-side hole filling, full-resolution edge resolution and
-// sub-pixel refinement on normalised intensities.
+// sub-pixel refinement on normalised intensities, and untextured regions filled from the plane
+// their edges agree on.
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <numeric>
+#include <random>
 #include <vector>
 
 #include <opencv2/calib3d.hpp>
@@ -27,6 +29,13 @@ constexpr int kEdgeRadiusPx = 10;     // full-resolution reach of ResolveEdges
 constexpr float kEdgeMargin = 0.8f;  // ... whose candidates must cost at most this share of the own
 constexpr float kFlatContrast = 0.3f;      // 7x7 intensity std (8-bit) below which nothing matches
 constexpr float kTexturedContrast = 1.2f;  // ... above kFlatContrast + this, full confidence
+// FillFlatRegionsFromPlanes:
+constexpr float kFlatRegionContrast = 1.0f;    // full-resolution 7x7 intensity std (8-bit) below it
+constexpr double kFlatRegionMinShare = 0.005;  // smallest region filled, share of the image
+constexpr int kFlatBandPx = 5;                 // width of the band of pixels around a region
+constexpr double kPlaneInlierRelative = 0.02;  // band pixel on the plane: |rho - plane| <= 2 % rho
+constexpr double kPlaneMinInlierShare = 0.5;   // ... for at least this share of the band
+constexpr float kPlaneFillConfidence = 0.2f;   // a guess from the region's edges, below 0.3
 
 /// A census-transformed image: bit i of a pixel is set when neighbour i is darker than the centre.
 struct CensusImage {
@@ -605,6 +614,108 @@ void ResolveEdges(const SubpixelInputs& in, double h, int best_k, bool along_row
   *rho = best_rho;
 }
 
+/// Fills untextured regions with the plane their edges agree on. Where the full-resolution 7x7
+/// intensity contrast stays below kFlatRegionContrast grey levels (a white wall, a cabinet front in
+/// a compressed image) no view constrains the depth: what SGM propagated there is fronto-parallel
+/// and comes from whichever side wins the paths. Each such region of at least kFlatRegionMinShare
+/// of the image is bounded by a band (kFlatBandPx wide) of textured pixels with a confident
+/// estimate; when at least kPlaneMinInlierShare of that band lies on one plane in inverse depth
+/// (rho = a u + b v + c, exact for a plane seen by a pinhole camera; RANSAC with a fixed seed,
+/// then least squares on its inliers), the region is a planar face seen through its edges and
+/// takes that plane, with confidence kPlaneFillConfidence. Regions whose band disagrees keep their
+/// estimate. Images whose flat surfaces carry sensor noise above the threshold have no such region
+/// and are unchanged. Returns the number of pixels filled.
+int FillFlatRegionsFromPlanes(const cv::Mat& gray, double rho_lo, double rho_hi, cv::Mat* rho,
+                              cv::Mat* conf, cv::Mat* valid_f) {
+  const int W = gray.cols, H = gray.rows;
+  cv::Mat g, mean, sq, var;
+  gray.convertTo(g, CV_32F);
+  cv::boxFilter(g, mean, CV_32F, cv::Size(7, 7));
+  cv::boxFilter(g.mul(g), sq, CV_32F, cv::Size(7, 7));
+  var = sq - mean.mul(mean);
+  const cv::Mat flat = var < kFlatRegionContrast * kFlatRegionContrast;
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(flat, labels, stats, centroids, 8, CV_32S);
+  const cv::Mat band_ok = (~flat) & (*valid_f > 0.5f) & (*conf >= 0.3f) & (*rho > 0.0f);
+  const cv::Mat disk = cv::getStructuringElement(
+      cv::MORPH_ELLIPSE, cv::Size(2 * kFlatBandPx + 1, 2 * kFlatBandPx + 1));
+  std::mt19937 random(12345);
+  int filled = 0;
+  for (int k = 1; k < n; ++k) {
+    if (stats.at<int>(k, cv::CC_STAT_AREA) < kFlatRegionMinShare * W * H) continue;
+    const cv::Rect box = cv::Rect(stats.at<int>(k, cv::CC_STAT_LEFT) - kFlatBandPx,
+                                  stats.at<int>(k, cv::CC_STAT_TOP) - kFlatBandPx,
+                                  stats.at<int>(k, cv::CC_STAT_WIDTH) + 2 * kFlatBandPx,
+                                  stats.at<int>(k, cv::CC_STAT_HEIGHT) + 2 * kFlatBandPx) &
+                         cv::Rect(0, 0, W, H);
+    const cv::Mat region = labels(box) == k;
+    cv::Mat grown;
+    cv::dilate(region, grown, disk);
+    const cv::Mat band = grown & ~region & band_ok(box);
+    std::vector<cv::Vec3d> P;  // (u, v, rho) of the band
+    for (int y = 0; y < box.height; ++y) {
+      const std::uint8_t* b = band.ptr<std::uint8_t>(y);
+      const float* r = rho->ptr<float>(box.y + y) + box.x;
+      for (int x = 0; x < box.width; ++x)
+        if (b[x]) P.emplace_back(box.x + x, box.y + y, r[x]);
+    }
+    if (P.size() < 30) continue;
+    auto on_plane = [](const cv::Vec3d& plane, const cv::Vec3d& q) {
+      return std::abs(plane[0] * q[0] + plane[1] * q[1] + plane[2] - q[2]) <=
+             kPlaneInlierRelative * q[2];
+    };
+    // RANSAC on at most 4000 band pixels (evenly strided), 300 minimal samples.
+    const std::size_t stride = std::max<std::size_t>(1, P.size() / 4000);
+    std::uniform_int_distribution<std::size_t> pick(0, P.size() - 1);
+    cv::Vec3d best_plane;
+    int best = -1;
+    for (int it = 0; it < 300; ++it) {
+      const cv::Vec3d a = P[pick(random)], b = P[pick(random)], c = P[pick(random)];
+      const cv::Matx33d A(a[0], a[1], 1.0, b[0], b[1], 1.0, c[0], c[1], 1.0);
+      cv::Vec3d plane;
+      if (!cv::solve(A, cv::Vec3d(a[2], b[2], c[2]), plane, cv::DECOMP_LU)) continue;
+      int in = 0;
+      for (std::size_t i = 0; i < P.size(); i += stride) in += on_plane(plane, P[i]) ? 1 : 0;
+      if (in > best) {
+        best = in;
+        best_plane = plane;
+      }
+    }
+    if (best < 3) continue;
+    // Least squares on every inlier of the best sample's plane, then the share on the refit.
+    cv::Matx33d AtA = cv::Matx33d::zeros();
+    cv::Vec3d Atb(0.0, 0.0, 0.0);
+    for (const cv::Vec3d& q : P) {
+      if (!on_plane(best_plane, q)) continue;
+      const cv::Vec3d row(q[0], q[1], 1.0);
+      AtA += row * row.t();
+      Atb += q[2] * row;
+    }
+    cv::Vec3d plane;
+    if (!cv::solve(AtA, Atb, plane, cv::DECOMP_CHOLESKY)) continue;
+    const auto inliers =
+        std::count_if(P.begin(), P.end(), [&](const cv::Vec3d& q) { return on_plane(plane, q); });
+    if (static_cast<double>(inliers) < kPlaneMinInlierShare * static_cast<double>(P.size()))
+      continue;
+    for (int y = 0; y < box.height; ++y) {
+      const std::uint8_t* in_region = region.ptr<std::uint8_t>(y);
+      float* r = rho->ptr<float>(box.y + y) + box.x;
+      float* c = conf->ptr<float>(box.y + y) + box.x;
+      float* v = valid_f->ptr<float>(box.y + y) + box.x;
+      for (int x = 0; x < box.width; ++x) {
+        if (!in_region[x]) continue;
+        const double value = plane[0] * (box.x + x) + plane[1] * (box.y + y) + plane[2];
+        if (!(value >= 0.5 * rho_lo && value <= 2.0 * rho_hi)) continue;
+        r[x] = static_cast<float>(value);
+        c[x] = kPlaneFillConfidence;
+        v[x] = 1.0f;
+        ++filled;
+      }
+    }
+  }
+  return filled;
+}
+
 /// A copy of the prepared scan with frame `j` as the reference (for the left-right check).
 PreparedScan ReReferenced(const PreparedScan& p, int j) {
   PreparedScan q = p;
@@ -771,6 +882,11 @@ void ReconstructFast(const PreparedScan& p, const DepthOptions& o, DepthResult* 
   SubpixelRefine(sub, h, best_k, &rho);
   SubpixelRefine(sub, 0.5 * h, best_k, &rho);
   timer.Mark("subpixel");
+  if (o.fill_flat_planes) {
+    FillFlatRegionsFromPlanes(p.gray[static_cast<std::size_t>(p.reference)], plan.rho_min,
+                              plan.rho_max, &rho, &conf, &valid_f);
+    timer.Mark("planes");
+  }
   cv::Mat ok = (valid_f > 0.5f) & (conf >= static_cast<float>(std::min(o.min_confidence, 0.3))) &
                (rho > 0.0f);
   out->depth_m = cv::Mat(rho.size(), CV_32F, std::numeric_limits<float>::quiet_NaN());

@@ -140,6 +140,54 @@ TEST(FastDepth, KeepsTheFartherSurfaceUpToItsOcclusionEdge) {
   EXPECT_LT(static_cast<double>(wrong) / near_edge, 0.05);  // 0.099 without ResolveEdges
 }
 
+TEST(FastDepth, GivesAnUntexturedFaceThePlaneItsTexturedEdgesAgreeOn) {
+  // A plane slanted by 35 deg with an untextured 10 x 8 cm centre in a textured frame, seen
+  // without sensor noise (as in a compressed image): nothing inside constrains the depth.
+  Patch p;
+  p.origin = Eigen::Vector3d(0, 0, 0.55);
+  const double a = 35.0 * M_PI / 180.0;
+  p.e1 = Eigen::Vector3d(std::cos(a), 0, std::sin(a));
+  p.flat_half_u_m = 0.05;
+  p.flat_half_v_m = 0.04;
+  const Scan s = depth_testing::RenderScan(
+      {p}, depth_testing::ThesisCamera(0.5),
+      depth_testing::LinePoses(17, 0.01, Eigen::Isometry3d::Identity()), 8, 0.0);
+  const cv::Mat& gt = s.ref().gt_depth_m;
+  const PinholeCamera& cam = s.camera;
+  // Relative errors over the pixels 5 mm inside the untextured face.
+  auto inside_errors = [&](const DepthResult& r, std::vector<float>* conf) {
+    std::vector<double> errs;
+    for (int y = 0; y < gt.rows; ++y)
+      for (int x = 0; x < gt.cols; ++x) {
+        const float g = gt.at<float>(y, x);
+        if (!std::isfinite(g)) continue;
+        const Eigen::Vector3d X(g * (x - cam.cx) / cam.fx, g * (y - cam.cy) / cam.fy, g);
+        const Eigen::Vector3d q = X - p.origin;
+        if (std::abs(q.dot(p.e1)) > 0.045 || std::abs(q.dot(p.e2)) > 0.035) continue;
+        const float z = r.depth_m.at<float>(y, x);
+        errs.push_back(std::isfinite(z) ? std::abs(z - g) / g : 1.0);
+        if (conf) conf->push_back(r.confidence.at<float>(y, x));
+      }
+    std::sort(errs.begin(), errs.end());
+    return errs;
+  };
+  std::vector<float> conf;
+  const std::vector<double> filled = inside_errors(ReconstructDepth(s), &conf);
+  DepthOptions off;
+  off.fill_flat_planes = false;
+  const std::vector<double> propagated = inside_errors(ReconstructDepth(s, off), nullptr);
+  ASSERT_GT(filled.size(), 2000u);
+  const auto at = [](const std::vector<double>& v, double q) {
+    return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+  };
+  EXPECT_LT(at(filled, 0.5), 0.001);  // 0.05 % measured
+  EXPECT_LT(at(filled, 0.95), 0.002);
+  // Flagged as a guess from the edges.
+  EXPECT_NEAR(*std::max_element(conf.begin(), conf.end()), 0.2f, 1e-6f);
+  // Without the fill most of the face has no estimate (too little confidence) or a wrong one.
+  EXPECT_GT(at(propagated, 0.5), 0.01);
+}
+
 TEST(FastDepth, WorksOnATwoViewScan) {
   const Scan s = LineScan({depth_testing::FrontoParallel(0.5)}, 2);
   const DepthResult r = ReconstructDepth(s);

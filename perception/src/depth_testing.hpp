@@ -29,6 +29,10 @@ struct Patch {
   /// > 0: a checkerboard of this square size (metres) with a faint noise texture on top, the
   /// repetitive pattern that makes large image motions ambiguous to a tracker.
   double checker_m = 0.0;
+  /// > 0: a central rectangle |a| <= flat_half_u_m, |b| <= flat_half_v_m of uniform intensity
+  /// (an untextured face inside a textured frame).
+  double flat_half_u_m = 0.0;
+  double flat_half_v_m = 0.0;
 };
 
 inline double LatticeValue(std::int64_t i, std::int64_t j, std::uint32_t seed) {
@@ -75,6 +79,7 @@ inline double CastRay(const std::vector<Patch>& patches, const Eigen::Vector3d& 
                           static_cast<std::int64_t>(std::floor(b / p.checker_m));
       *intensity = ((parity & 1) ? 0.85 : 0.15) + 0.12 * (*intensity - 0.5);
     }
+    if (std::abs(a) <= p.flat_half_u_m && std::abs(b) <= p.flat_half_v_m) *intensity = 0.5;
   }
   return best;
 }

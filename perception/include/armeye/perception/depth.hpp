@@ -13,7 +13,7 @@
 //   re-decided at full resolution (against the nearer surface spreading over the farther one) and
 //   the result refined to sub-pixel there; a two-view scan gets a left-right consistency check.
 //   Confidence comes from the uniqueness and curvature of the cost curve; small holes are filled
-//   from the background side.
+//   from the background side, and untextured regions from the plane their edges agree on.
 // - kThesis: the thesis' recipe, kept faithful as the reference the default is measured against:
 //   TV-L1 optical flow (Zach et al. 2007, OpenCV DualTVL1) from the reference to every other frame,
 //   every pixel triangulated at the closest approach of its two rays (eqs. 2.2-2.5, near-parallel
@@ -76,6 +76,11 @@ struct DepthOptions {
   int max_hole_area_px = 400;
   /// Two-view scans: largest left-right disagreement, in plane steps, that is still consistent.
   double lr_max_diff_planes = 1.5;
+  /// Untextured regions (full-resolution 7x7 contrast below one grey level, >= 0.5 % of the
+  /// image) take the plane in inverse depth that their textured edges agree on (RANSAC, at least
+  /// half the edge band within 2 % of it), with confidence 0.2; regions whose edges disagree keep
+  /// their estimate. Images whose flat surfaces carry visible sensor noise have no such region.
+  bool fill_flat_planes = true;
 
   // --- kThesis ---
   /// TV-L1 pyramid levels (OpenCV nscales); 0 = enough for the largest expected motion.
