@@ -42,6 +42,9 @@ plane_support_min_area_m2: 0.03
 plane_max_planes: 2
 plane_split_dilate_px: 2
 plane_background_gap_px: -1
+# a candidate region whose mean depth confidence is lower seeds no object (ignored without a
+# confidence: ground-truth or RGB-D depth)
+seed_min_confidence: 0.93
 plane_neck_ratio: 2
 plane_neck_min_core_px: 300
 plane_merge_max_edge_fraction: 0.35

@@ -90,6 +90,22 @@ TEST(ShippedParams, OneClickExampleHoldsEveryKeyAtItsDefault) {
   for (const auto& [key, value] : want) EXPECT_THAT(all, HasSubstr("\n" + key + ": ")) << key;
 }
 
+// The chapter-3 example too: every key, at its default (a new parameter lands in both).
+TEST(ShippedParams, SegmentExampleHoldsEveryKeyAtItsDefault) {
+  const std::string path = std::string(ARMEYE_SOURCE_DIR) + "/configs/segment_params.yaml";
+  const auto want = SegmentParamsToKeyValues(SegmentParams{});
+  const auto got = SegmentParamsToKeyValues(ReadSegmentParamsFile(path));
+  ASSERT_EQ(got.size(), want.size());
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    EXPECT_EQ(got[i].first, want[i].first);
+    EXPECT_NEAR(got[i].second, want[i].second, 1e-12 * (1 + std::abs(want[i].second)))
+        << want[i].first;
+  }
+  std::ifstream in(path);
+  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (const auto& [key, value] : want) EXPECT_THAT(all, HasSubstr("\n" + key + ": ")) << key;
+}
+
 TEST(ShippedParams, SegmentExampleIsReadable) {
   EXPECT_NO_THROW(
       ReadSegmentParamsFile(std::string(ARMEYE_SOURCE_DIR) + "/configs/segment_params.yaml"));

@@ -59,6 +59,7 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
       {"plane_max_planes", nullptr, &p.plane_max_planes, nullptr},
       {"plane_split_dilate_px", &p.plane_split_dilate_px, nullptr, nullptr},
       {"plane_background_gap_px", &p.plane_background_gap_px, nullptr, nullptr},
+      {"seed_min_confidence", &p.seed_min_confidence, nullptr, nullptr},
       {"plane_neck_ratio", &p.plane_neck_ratio, nullptr, nullptr},
       {"min_object_px", nullptr, &p.min_object_px, nullptr},
       {"plane_merge_max_edge_fraction", &p.plane_merge_max_edge_fraction, nullptr, nullptr},
@@ -137,6 +138,9 @@ bool SegmentParams::IsValid(std::string* error) const {
     return fail("plane_merge_gap_px must be in [1, 50]");
   }
   if (plane_neck_min_core_px < 1) return fail("plane_neck_min_core_px must be >= 1");
+  if (!(seed_min_confidence >= 0 && seed_min_confidence <= 1)) {
+    return fail("seed_min_confidence must be in [0, 1]");
+  }
   if (!std::isfinite(plane_split_dilate_px) || !std::isfinite(plane_background_gap_px) ||
       plane_split_dilate_px > 50 || plane_background_gap_px > 1000) {
     return fail("plane_split_dilate_px must be <= 50 and plane_background_gap_px <= 1000 px");
@@ -179,6 +183,10 @@ void ComputeBaseFeatures(const SegmentInput& in, const SegmentParams& params, Sc
   }
   if (in.depth_m.size() != size || in.depth_m.type() != CV_32F) {
     throw std::invalid_argument("segment: depth must be CV_32F metres of the camera size");
+  }
+  if (!in.confidence.empty() && (in.confidence.size() != size || in.confidence.type() != CV_32F)) {
+    throw std::invalid_argument(
+        "segment: confidence must be empty or CV_32F (0..1) of the camera size");
   }
   auto t0 = Clock::now();
   f->depth_m = in.depth_m;
@@ -242,7 +250,7 @@ ScenePreparation PrepareScene(const SegmentInput& in, const SegmentParams& param
   }
   s.seeds = params.seed_method == SeedMethod::kPlane
                 ? DetectSeedsOnPlane(f.depth_smoothed_m, in.camera, f.depth_gradient, f.curvature,
-                                     valid, params)
+                                     valid, params, in.confidence)
                 : DetectSeeds(f.depth_gradient, f.curvature, valid, params);
   s.timings_s.emplace_back("seeds", Since(t0));
   segment_detail::ComputeTextureFeature(in.image, params, s.seeds.seeds != 0, &f, &s.timings_s);

@@ -386,6 +386,33 @@ void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, d
   r->objects = next;
 }
 
+// Regions of `labels` (CV_32S 1..n-1) whose mean confidence is below `min_mean` are cleared (0):
+// they become neither seed nor background. A non-finite confidence counts as 0.
+void DropUnconfidentRegions(const cv::Mat& confidence, int n, double min_mean, cv::Mat* labels) {
+  std::vector<double> sum(static_cast<std::size_t>(n), 0.0);
+  std::vector<int> count(static_cast<std::size_t>(n), 0);
+  for (int y = 0; y < labels->rows; ++y) {
+    const int* l = labels->ptr<int>(y);
+    const float* c = confidence.ptr<float>(y);
+    for (int x = 0; x < labels->cols; ++x) {
+      if (!l[x]) continue;
+      sum[static_cast<std::size_t>(l[x])] += std::isfinite(c[x]) ? c[x] : 0.0;
+      ++count[static_cast<std::size_t>(l[x])];
+    }
+  }
+  std::vector<std::uint8_t> drop(static_cast<std::size_t>(n), 0);
+  for (int k = 1; k < n; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    drop[i] = count[i] > 0 && sum[i] < min_mean * count[i];
+  }
+  for (int y = 0; y < labels->rows; ++y) {
+    int* l = labels->ptr<int>(y);
+    for (int x = 0; x < labels->cols; ++x) {
+      if (drop[static_cast<std::size_t>(l[x])]) l[x] = 0;
+    }
+  }
+}
+
 }  // namespace
 
 SeedResult DetectSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature,
@@ -403,11 +430,17 @@ SeedResult DetectSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature,
 
 SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camera,
                               const cv::Mat& depth_gradient, const cv::Mat& curvature,
-                              const cv::Mat& depth_valid, const SegmentParams& params) {
+                              const cv::Mat& depth_valid, const SegmentParams& params,
+                              const cv::Mat& confidence) {
   CheckSeedInputs(depth_gradient, curvature, depth_valid, params);
   if (depth_m.type() != CV_32F || depth_m.size() != curvature.size() ||
       camera.size() != curvature.size()) {
     throw std::invalid_argument("seeds: depth (CV_32F) and camera must have the features' size");
+  }
+  if (!confidence.empty() &&
+      (confidence.type() != CV_32F || confidence.size() != curvature.size())) {
+    throw std::invalid_argument(
+        "seeds: confidence must be empty or CV_32F (0..1) of the features' size");
   }
   const cv::Size size = curvature.size();
   SeedResult r;
@@ -535,7 +568,10 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
     extra = support & (dist > params.plane_background_gap_px);
   }
   int n = 0;
-  const cv::Mat labels = SplitAtNecks(inside, params, &n);
+  cv::Mat labels = SplitAtNecks(inside, params, &n);
+  if (!confidence.empty() && params.seed_min_confidence > 0 && n > 1) {
+    DropUnconfidentRegions(confidence, n, params.seed_min_confidence, &labels);
+  }
   FinishSeeds(labels, n, extra, params, &r);
   MergeJoinedSeeds(depth_gradient, curvature, params.plane_merge_gap_px,
                    params.plane_merge_max_edge_fraction, &r);

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <stdexcept>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -137,6 +139,73 @@ TEST(DetectSeedsOnPlane, DropsSpecksSmallerThanTheMinimumSeed) {
   EXPECT_EQ(PlaneSeeds(cam, Compute(cam, depth, p), p).objects, 0);
 }
 
+// A confident 4 cm box and, beside it, a patch of the same height whose depth confidence is low
+// (speckled depth standing off the table, as at a far table edge).
+struct ConfidenceScene {
+  cv::Rect object{70, 80, 60, 60}, patch{190, 80, 60, 60};
+  cv::Mat depth, confidence;
+};
+
+ConfidenceScene TwoRaisedRegions(const PinholeCamera& cam) {
+  ConfidenceScene s;
+  s.depth = TableDepth(
+      cam,
+      [&](int x, int y) {
+        return s.object.contains({x, y}) || s.patch.contains({x, y}) ? 0.04 : 0.0;
+      },
+      5);
+  s.confidence = cv::Mat(cam.size(), CV_32F, cv::Scalar(1.0f));
+  s.confidence(s.patch).setTo(0.4f);
+  return s;
+}
+
+TEST(DetectSeedsOnPlane, SeedsTheConfidentObjectButNotTheUnconfidentPatch) {
+  const PinholeCamera cam = SmallCamera();
+  const ConfidenceScene s = TwoRaisedRegions(cam);
+  const SegmentParams p;
+  const Features f = Compute(cam, s.depth, p);
+  const SeedResult r =
+      DetectSeedsOnPlane(f.depth, cam, f.gradient, f.curvature, f.valid, p, s.confidence);
+  ASSERT_EQ(r.objects, 1);
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(110, 100), 1);  // the object's middle
+  const cv::Mat patch_seeds = r.seeds(s.patch);
+  EXPECT_EQ(cv::countNonZero((patch_seeds != 0) & (patch_seeds != kBackgroundSeed)), 0);
+  // Off: both raised regions seed.
+  SegmentParams off = p;
+  off.seed_min_confidence = 0;
+  EXPECT_EQ(DetectSeedsOnPlane(f.depth, cam, f.gradient, f.curvature, f.valid, off, s.confidence)
+                .objects,
+            2);
+}
+
+TEST(DetectSeedsOnPlane, TreatsAnEmptyConfidenceAsFullyConfident) {
+  const PinholeCamera cam = SmallCamera();
+  const ConfidenceScene s = TwoRaisedRegions(cam);
+  const SegmentParams p;
+  const Features f = Compute(cam, s.depth, p);
+  const SeedResult none = PlaneSeeds(cam, f, p);
+  const SeedResult ones = DetectSeedsOnPlane(f.depth, cam, f.gradient, f.curvature, f.valid, p,
+                                             cv::Mat(cam.size(), CV_32F, cv::Scalar(1.0f)));
+  EXPECT_EQ(none.objects, 2);
+  EXPECT_EQ(cv::countNonZero(none.seeds != ones.seeds), 0);
+}
+
+TEST(DetectSeedsOnPlane, RefusesAConfidenceOfTheWrongSizeOrType) {
+  const PinholeCamera cam = SmallCamera();
+  const ConfidenceScene s = TwoRaisedRegions(cam);
+  const SegmentParams p;
+  const Features f = Compute(cam, s.depth, p);
+  for (const cv::Mat& bad : {cv::Mat(10, 10, CV_32F, cv::Scalar(1.0f)),
+                             cv::Mat(cam.size(), CV_8U, cv::Scalar(255))}) {
+    try {
+      DetectSeedsOnPlane(f.depth, cam, f.gradient, f.curvature, f.valid, p, bad);
+      ADD_FAILURE() << "no exception";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("confidence"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(SegmentParams, ValidatesTheSeedMethodAndPlaneOptions) {
   SegmentParams p;
   std::string e;
@@ -153,6 +222,12 @@ TEST(SegmentParams, ValidatesTheSeedMethodAndPlaneOptions) {
   q = SegmentParams{};
   q.plane_max_planes = 0;
   EXPECT_FALSE(q.IsValid(&e));
+  q = SegmentParams{};
+  q.seed_min_confidence = 1.5;
+  EXPECT_FALSE(q.IsValid(&e));
+  EXPECT_NE(e.find("seed_min_confidence"), std::string::npos);
+  EXPECT_TRUE(SetSegmentParam(&q, "seed_min_confidence", 0.5, &e)) << e;
+  EXPECT_EQ(q.seed_min_confidence, 0.5);
 }
 
 }  // namespace

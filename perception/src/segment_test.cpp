@@ -106,6 +106,21 @@ TEST(Segment, RejectsMismatchedDepthAndInvalidParams) {
   EXPECT_THROW(Segment(s.in, SegmentParams{}), std::invalid_argument);
 }
 
+TEST(Segment, RefusesAConfidenceOfTheWrongSizeOrType) {
+  Scene s = TableWithBoxes(1, 4);
+  for (const cv::Mat& bad :
+       {cv::Mat(10, 10, CV_32F, cv::Scalar(1.0f)), cv::Mat(s.in.depth_m.size(), CV_8U)}) {
+    s.in.confidence = bad;
+    try {
+      Segment(s.in, SegmentParams{});
+      ADD_FAILURE() << "no exception";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()),
+                "segment: confidence must be empty or CV_32F (0..1) of the camera size");
+    }
+  }
+}
+
 TEST(ObjectProblem, CutHasNoHigherEnergyThanTheTruth) {
   const Scene s = TableWithBoxes(2, 5);
   const SegmentParams params;

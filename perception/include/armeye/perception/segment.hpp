@@ -9,7 +9,8 @@
 // GridMaxFlow (seeds as hard constraints) -> an instance label map, per-object clouds and boxes.
 //
 // Inputs: SegmentInput (reference appearance image, reference depth in metres with NaN unknown,
-// the camera the depth is on, T_base_camera) and SegmentParams. Outputs: SegmentResult. Pure
+// optionally the depth's per-pixel confidence, the camera the depth is on, T_base_camera) and
+// SegmentParams. Outputs: SegmentResult. Pure
 // computation, no I/O; Segment() is thread-safe (no shared state). Bad input (sizes, types,
 // invalid parameters) throws std::invalid_argument with one line naming it.
 #pragma once
@@ -104,6 +105,11 @@ struct SegmentParams {
   /// Support-plane inliers farther than this from every candidate are hard background too
   /// (< 0 = off: background only by band_px, as kContours).
   double plane_background_gap_px = -1.0;
+  /// A candidate region (after the split, before the size filter) whose mean depth confidence
+  /// (SegmentInput::confidence; empty = 1 everywhere) is below this seeds no object: speckled or
+  /// untextured depth standing off the plane (far table edges, shadow rims). 0 = off. 0.93 is the
+  /// low end of the plateau [0.93, 0.96] of the suite's training half (docs/seg.md).
+  double seed_min_confidence = 0.93;
   // --- pairwise, 3.5 ---
   int texture_offset_px = 3;  ///< texture samples taken this far on each side of an edge
   // --- output ---
@@ -125,6 +131,9 @@ std::vector<std::pair<std::string, double>> SegmentParamsToKeyValues(const Segme
 struct SegmentInput {
   cv::Mat image;    ///< 8-bit gray or BGR, camera size (Scan::ReferenceAppearance())
   cv::Mat depth_m;  ///< CV_32F metres, camera size, NaN or <= 0 = unknown
+  /// Optional CV_32F in [0, 1], camera size: the depth's per-pixel confidence (DepthResult::
+  /// confidence). Empty = every valid depth pixel fully confident (ground truth, RGB-D).
+  cv::Mat confidence;
   PinholeCamera camera;
   Eigen::Isometry3d T_base_camera = Eigen::Isometry3d::Identity();  ///< camera -> base
 };
@@ -157,11 +166,14 @@ SeedResult DetectSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature,
 /// plane_max_height_m) that are not on a further support plane; the edge / crease boundary of
 /// 3.3 (thresholds as DetectSeeds) removed from them; connected regions between min_seed_px and
 /// max_seed_fraction become seeds, eroded by seed_erode_px; background as DetectSeeds (plus
-/// support inliers away from the candidates when plane_background_gap_px >= 0). No plane (fewer
-/// than 3 valid samples) gives no object seed.
+/// support inliers away from the candidates when plane_background_gap_px >= 0). With a
+/// `confidence` (CV_32F 0..1 of the features' size; empty = fully confident) a region whose mean
+/// confidence is below seed_min_confidence seeds nothing. No plane (fewer than 3 valid samples)
+/// gives no object seed. A confidence of another size or type throws std::invalid_argument.
 SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camera,
                               const cv::Mat& depth_gradient, const cv::Mat& curvature,
-                              const cv::Mat& depth_valid, const SegmentParams& params);
+                              const cv::Mat& depth_valid, const SegmentParams& params,
+                              const cv::Mat& confidence = cv::Mat());
 
 /// Everything computed once per scene.
 struct SceneFeatures {
