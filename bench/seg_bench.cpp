@@ -125,6 +125,7 @@ const RealScene& LoadedScene(std::size_t i) {
     const DepthResult depth = ReconstructDepth(scan);
     in.image = scan.ReferenceAppearance();
     in.depth_m = depth.depth_m;
+    in.confidence = depth.confidence;
     in.camera = depth.camera;
     in.T_base_camera = scan.ref().T_base_camera;
   }

@@ -152,8 +152,9 @@ cv::Mat GrabCutLabels(const cv::Mat& image, const SeedResult& seeds, int window_
   return labels;
 }
 
-// The reconstructed-depth cache of the suite mode: raw CV_32F metres (NaN unknown) after two
-// int32 (width, height); one file per scan, valid for the depth code that wrote it.
+// The reconstructed-depth cache of the suite mode: raw CV_32F (depth in metres, NaN unknown, or
+// its confidence 0..1) after two int32 (width, height); <scan>.f32 and <scan>.conf.f32 per scan,
+// valid for the depth code that wrote them.
 void WriteDepthCache(const std::string& path, const cv::Mat& depth_m) {
   std::ofstream f(path, std::ios::binary);
   const std::int32_t wh[2] = {depth_m.cols, depth_m.rows};
@@ -211,16 +212,26 @@ int RunSuite(const EvalSegmentOptions& opt) {
       const fs::path cached = opt.depth_cache.empty()
                                   ? fs::path()
                                   : fs::path(opt.depth_cache) / (dir.filename().string() + ".f32");
-      if (!cached.empty() && fs::exists(cached)) {
+      const fs::path cached_conf = opt.depth_cache.empty()
+                                       ? fs::path()
+                                       : fs::path(opt.depth_cache) /
+                                             (dir.filename().string() + ".conf.f32");
+      // A cache from before the confidence was cached is rebuilt.
+      if (!cached.empty() && fs::exists(cached) && fs::exists(cached_conf)) {
         in.depth_m = ReadDepthCache(cached.string(), scan.camera.size());
+        in.confidence = ReadDepthCache(cached_conf.string(), scan.camera.size());
         in.camera = scan.camera.Undistorted();
       } else {
         const auto t0 = Clock::now();
         const DepthResult d = ReconstructDepth(scan);
         depth_s = std::chrono::duration<double>(Clock::now() - t0).count();
         in.depth_m = d.depth_m;
+        in.confidence = d.confidence;
         in.camera = d.camera;
-        if (!cached.empty()) WriteDepthCache(cached.string(), d.depth_m);
+        if (!cached.empty()) {
+          WriteDepthCache(cached.string(), d.depth_m);
+          WriteDepthCache(cached_conf.string(), d.confidence);
+        }
       }
     }
     const SegmentResult r = Segment(in, params);
@@ -314,8 +325,9 @@ void SetupEvalSegment(CLI::App& app, Run& run) {
   app.add_option("--params", opt->params, "Suite mode: params.yaml");
   AddSegmentOverrideOptions(app, &opt->overrides);
   app.add_option("--depth-cache", opt->depth_cache,
-                 "Suite mode, --depth reconstruct: folder of reconstructed depth (<scan>.f32), "
-                 "written when missing, read when present (delete it when the depth code changes)");
+                 "Suite mode, --depth reconstruct: folder of reconstructed depth and confidence "
+                 "(<scan>.f32, <scan>.conf.f32), written when missing, read when present (delete "
+                 "it when the depth code changes)");
   app.add_flag("--grabcut", opt->grabcut, "Suite mode: also run OpenCV grabCut from our seeds");
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(

@@ -78,6 +78,7 @@ void SetupLearn(CLI::App& app, Run& run) {
       } else {
         const DepthResult d = ReconstructDepth(scan);
         in.depth_m = d.depth_m;
+        in.confidence = d.confidence;
         in.camera = d.camera;
       }
       ScenePreparation prep = PrepareScene(in, params);

@@ -28,6 +28,7 @@ struct SegmentCliOptions {
   std::string scan;
   std::string out;
   std::string depth;
+  std::string confidence;
   bool gt_depth = false;
   std::string params;
   std::string oneclick_params;
@@ -241,6 +242,9 @@ void SetupSegment(CLI::App& app, Run& run) {
   app.add_option("--out", opt->out, "Output folder (created if missing)")->required();
   app.add_option("--depth", opt->depth,
                  "Reference depth PNG in the scan's depth_unit_m (default: reconstruct, fast)");
+  app.add_option("--confidence", opt->confidence,
+                 "With --depth: its confidence.png (8-bit, 255 = 1; armeye reconstruct writes it), "
+                 "so low-confidence depth seeds no object (seed_min_confidence)");
   app.add_flag("--gt-depth", opt->gt_depth, "Use the scan's ground-truth reference depth");
   app.add_option("--params", opt->params, "Parameters (params.yaml from armeye learn)");
   app.add_option("--oneclick-params", opt->oneclick_params,
@@ -275,6 +279,8 @@ void SetupSegment(CLI::App& app, Run& run) {
       throw std::runtime_error("--oneclick-params: needs --seed U,V (one-click mode)");
     OneClickOptions oc = ReadOneClickOptionsFile(opt->oneclick_params);
     const SegmentParams params = ReadSegmentParams(opt->params, opt->overrides);
+    if (!opt->confidence.empty() && opt->depth.empty())
+      throw std::runtime_error("segment: --confidence needs --depth (the depth it belongs to)");
     SegmentInput in;
     std::string source, depth_source, name;
     if (!opt->rgb.empty()) {
@@ -303,6 +309,16 @@ void SetupSegment(CLI::App& app, Run& run) {
       if (!opt->depth.empty()) {
         in.depth_m = ReadDepthPng(opt->depth, scan.depth_unit_m);
         depth_source = opt->depth;
+        if (!opt->confidence.empty()) {
+          in.confidence = ReadConfidencePng(opt->confidence);
+          if (in.confidence.size() != in.depth_m.size()) {
+            throw std::runtime_error(opt->confidence + ": " + std::to_string(in.confidence.cols) +
+                                     "x" + std::to_string(in.confidence.rows) +
+                                     " confidence, the depth is " +
+                                     std::to_string(in.depth_m.cols) + "x" +
+                                     std::to_string(in.depth_m.rows));
+          }
+        }
       } else if (opt->gt_depth) {
         if (scan.ref().gt_depth_m.empty()) {
           throw std::runtime_error(opt->scan + ": --gt-depth: the reference frame has no gt_depth");
@@ -312,6 +328,7 @@ void SetupSegment(CLI::App& app, Run& run) {
       } else {
         const DepthResult d = ReconstructDepth(scan);
         in.depth_m = d.depth_m;
+        in.confidence = d.confidence;
         depth_source = "reconstructed (fast)";
       }
       if (in.camera.HasDistortion()) {  // depth of the reference is on the undistorted camera

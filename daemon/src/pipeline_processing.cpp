@@ -45,10 +45,11 @@ using DepthFn = std::function<Status(const Scan&, DepthMap*)>;
 /// receive a picture of the result for people (empty: none).
 using HandleFn = std::function<Status(const Scan&, const DepthMap& depth,
                                       const cv::Mat& points_base_m, Detection*, cv::Mat* overlay)>;
-/// A CV_16U label map of the reference view (0 background) from the depth (on `camera`); for
-/// OBJECT_AT_PIXEL only the seeded object's label is non-zero.
-using ObjectFn = std::function<Status(const Scan&, const cv::Mat& depth_m,
-                                      const PinholeCamera& camera, const ScanRequest&, cv::Mat*)>;
+/// A CV_16U label map of the reference view (0 background) from the depth (on depth.camera;
+/// ch3 seeds only on confident depth, depth.confidence); for OBJECT_AT_PIXEL only the seeded
+/// object's label is non-zero.
+using ObjectFn =
+    std::function<Status(const Scan&, const DepthMap& depth, const ScanRequest&, cv::Mat*)>;
 /// Builds an object method from the processing configuration (ch3 reads its parameter file).
 using ObjectFactory = std::function<ObjectFn(const ProcessingConfig&)>;
 
@@ -132,8 +133,8 @@ Status GroundTruthHandle(const Scan& scan, const DepthMap&, const cv::Mat&, Dete
   return Status::Ok();
 }
 
-Status GroundTruthObjects(const Scan& scan, const cv::Mat&, const PinholeCamera&,
-                          const ScanRequest& request, cv::Mat* labels) {
+Status GroundTruthObjects(const Scan& scan, const DepthMap&, const ScanRequest& request,
+                          cv::Mat* labels) {
   if (scan.gt.labels.empty()) return Status::Error("objects: ground_truth needs gt/labels.png");
   *labels = scan.gt.labels.clone();
   if (request.mode == static_cast<int>(ScanMode::kObjectAtPixel)) {
@@ -145,12 +146,13 @@ Status GroundTruthObjects(const Scan& scan, const cv::Mat&, const PinholeCamera&
 /// Segment (thesis chapter 3) of the reference view with `params`. As the OBJECT_AT_PIXEL method
 /// "objects", it keeps the segmented object under the seed pixel.
 ObjectFn Ch3Objects(const SegmentParams& params) {
-  return [params](const Scan& scan, const cv::Mat& depth_m, const PinholeCamera& camera,
-                  const ScanRequest& request, cv::Mat* labels) {
+  return [params](const Scan& scan, const DepthMap& depth, const ScanRequest& request,
+                  cv::Mat* labels) {
     SegmentInput in;
-    in.image = ReferenceImageOn(scan, camera);
-    in.depth_m = depth_m;
-    in.camera = camera;
+    in.image = ReferenceImageOn(scan, depth.camera);
+    in.depth_m = depth.depth_m;
+    in.confidence = depth.confidence;  // empty for ground-truth depth
+    in.camera = depth.camera;
     in.T_base_camera = scan.ref().T_base_camera;
     try {
       *labels = Segment(in, params).labels;
@@ -219,12 +221,13 @@ const std::map<std::string, ObjectFactory>& ObjectMethods();
 /// SegmentAtPixel (thesis chapter 4, or its ch3 / bk2010 baselines) at the request's seed pixel:
 /// label 1 = the object.
 ObjectFn OneClickObject(OneClickOptions options) {
-  return [options](const Scan& scan, const cv::Mat& depth_m, const PinholeCamera& camera,
-                   const ScanRequest& request, cv::Mat* labels) {
+  return [options](const Scan& scan, const DepthMap& depth, const ScanRequest& request,
+                   cv::Mat* labels) {
     SegmentInput in;
-    in.image = ReferenceImageOn(scan, camera);
-    in.depth_m = depth_m;
-    in.camera = camera;
+    in.image = ReferenceImageOn(scan, depth.camera);
+    in.depth_m = depth.depth_m;
+    in.confidence = depth.confidence;
+    in.camera = depth.camera;
     in.T_base_camera = scan.ref().T_base_camera;
     const std::string name =
         std::string("object at pixel (") + OneClickMethodName(options.method) + ")";
@@ -347,7 +350,7 @@ class StandardProcessing : public ProcessingStep {
     } else {
       cv::Mat labels;
       const bool at_pixel = request.mode == static_cast<int>(ScanMode::kObjectAtPixel);
-      if (Status s = (at_pixel ? pixel_ : objects_)(scan, depth_m, camera, request, &labels); !s) {
+      if (Status s = (at_pixel ? pixel_ : objects_)(scan, depth, request, &labels); !s) {
         return s;
       }
       if (labels.type() != CV_16U || labels.size() != scan.camera.size()) {
