@@ -76,10 +76,9 @@ TEST(SegmentCli, UsesTheDepthsConfidenceAndChecksIt) {
   scan.camera.cx = (322.549 + 0.5) / 2 - 0.5;
   scan.camera.cy = (248.158 + 0.5) / 2 - 0.5;
   ScanFrame f;
-  cv::resize(ReadImage8(kUois / "rgb_0002.png"), f.image, scan.camera.size(), 0, 0,
-             cv::INTER_AREA);
-  cv::resize(ReadDepthPng(kUois / "depth_0002.png", 0.001), f.gt_depth_m, scan.camera.size(), 0,
-             0, cv::INTER_NEAREST);
+  cv::resize(ReadImage8(kUois / "rgb_0002.png"), f.image, scan.camera.size(), 0, 0, cv::INTER_AREA);
+  cv::resize(ReadDepthPng(kUois / "depth_0002.png", 0.001), f.gt_depth_m, scan.camera.size(), 0, 0,
+             cv::INTER_NEAREST);
   scan.frames.push_back(f);
   WriteScan(scan, root / "scan");
   WriteDepthPng(root / "depth.png", f.gt_depth_m, scan.depth_unit_m);

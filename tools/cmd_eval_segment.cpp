@@ -212,10 +212,10 @@ int RunSuite(const EvalSegmentOptions& opt) {
       const fs::path cached = opt.depth_cache.empty()
                                   ? fs::path()
                                   : fs::path(opt.depth_cache) / (dir.filename().string() + ".f32");
-      const fs::path cached_conf = opt.depth_cache.empty()
-                                       ? fs::path()
-                                       : fs::path(opt.depth_cache) /
-                                             (dir.filename().string() + ".conf.f32");
+      const fs::path cached_conf =
+          opt.depth_cache.empty()
+              ? fs::path()
+              : fs::path(opt.depth_cache) / (dir.filename().string() + ".conf.f32");
       // A cache from before the confidence was cached is rebuilt.
       if (!cached.empty() && fs::exists(cached) && fs::exists(cached_conf)) {
         in.depth_m = ReadDepthCache(cached.string(), scan.camera.size());

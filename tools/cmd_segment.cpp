@@ -312,11 +312,10 @@ void SetupSegment(CLI::App& app, Run& run) {
         if (!opt->confidence.empty()) {
           in.confidence = ReadConfidencePng(opt->confidence);
           if (in.confidence.size() != in.depth_m.size()) {
-            throw std::runtime_error(opt->confidence + ": " + std::to_string(in.confidence.cols) +
-                                     "x" + std::to_string(in.confidence.rows) +
-                                     " confidence, the depth is " +
-                                     std::to_string(in.depth_m.cols) + "x" +
-                                     std::to_string(in.depth_m.rows));
+            throw std::runtime_error(
+                opt->confidence + ": " + std::to_string(in.confidence.cols) + "x" +
+                std::to_string(in.confidence.rows) + " confidence, the depth is " +
+                std::to_string(in.depth_m.cols) + "x" + std::to_string(in.depth_m.rows));
           }
         }
       } else if (opt->gt_depth) {

@@ -173,9 +173,9 @@ TEST(DetectSeedsOnPlane, SeedsTheConfidentObjectButNotTheUnconfidentPatch) {
   // Off: both raised regions seed.
   SegmentParams off = p;
   off.seed_min_confidence = 0;
-  EXPECT_EQ(DetectSeedsOnPlane(f.depth, cam, f.gradient, f.curvature, f.valid, off, s.confidence)
-                .objects,
-            2);
+  EXPECT_EQ(
+      DetectSeedsOnPlane(f.depth, cam, f.gradient, f.curvature, f.valid, off, s.confidence).objects,
+      2);
 }
 
 TEST(DetectSeedsOnPlane, TreatsAnEmptyConfidenceAsFullyConfident) {
@@ -195,8 +195,8 @@ TEST(DetectSeedsOnPlane, RefusesAConfidenceOfTheWrongSizeOrType) {
   const ConfidenceScene s = TwoRaisedRegions(cam);
   const SegmentParams p;
   const Features f = Compute(cam, s.depth, p);
-  for (const cv::Mat& bad : {cv::Mat(10, 10, CV_32F, cv::Scalar(1.0f)),
-                             cv::Mat(cam.size(), CV_8U, cv::Scalar(255))}) {
+  for (const cv::Mat& bad :
+       {cv::Mat(10, 10, CV_32F, cv::Scalar(1.0f)), cv::Mat(cam.size(), CV_8U, cv::Scalar(255))}) {
     try {
       DetectSeedsOnPlane(f.depth, cam, f.gradient, f.curvature, f.valid, p, bad);
       ADD_FAILURE() << "no exception";
