@@ -70,6 +70,22 @@ TEST(DepthOnRealData, MeetsTheHoloLensTargetsOnRef040) {
   EXPECT_GE(m.completeness, 0.8);
 }
 
+TEST(DepthOnRealData, GivesRef010sUntexturedCabinetAndWallThePlaneOfTheirEdges) {
+  // ref010's cabinet front and wall have under one grey level of contrast: SGM alone estimates
+  // them 25-100 % too far (AbsRel 0.120); the plane their textured edges agree on fixes them.
+  if (!fs::exists(Data("holo-000-dev/scans/ref010"))) GTEST_SKIP() << "shared data not found";
+  const Scan scan = ReadScan(Data("holo-000-dev/scans/ref010"));
+  const DepthResult r = ReconstructDepth(scan);
+  const DepthMetrics m = EvaluateDepth(r.depth_m, scan.ref().gt_depth_m, r.camera);
+  EXPECT_LE(m.abs_rel, 0.08);
+  EXPECT_GE(m.delta_1_25, 0.93);
+  EXPECT_GE(m.completeness, 0.8);
+  DepthOptions off;
+  off.fill_flat_planes = false;
+  const DepthResult unfilled = ReconstructDepth(scan, off);
+  EXPECT_GT(EvaluateDepth(unfilled.depth_m, scan.ref().gt_depth_m, unfilled.camera).abs_rel, 0.1);
+}
+
 TEST(DepthCli, ReconstructWritesEveryOutputAndEvalScoresIt) {
   if (!fs::exists(Data("middlebury2003-teddy"))) GTEST_SKIP() << "shared data not found";
   const fs::path dir = TempDir("cli");
