@@ -2,10 +2,13 @@
 // tabletop scene (configs/scenes/tabletop/clutter-1.yaml, reconstructed depth), clicked at its
 // innermost pixel, segmented by each method in the same run: seg_oneclick/ch4 (normals, models,
 // distance metric learning and the iterated cuts all included), seg_oneclick/ch3 and
-// seg_oneclick/bk2010 as peers. The counter s_per_object is the time per object.
+// seg_oneclick/bk2010 as peers. The counter s_per_object is the wall time per object (real time:
+// parts of SegmentAtPixel run on both cores), t_<stage> the wall seconds per object of each stage.
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
+#include <map>
+#include <string>
 
 #include <opencv2/imgproc.hpp>
 
@@ -54,14 +57,19 @@ void BM_OneClick(benchmark::State& state, OneClickMethod method) {
   const OneClickScene& s = Scene();
   OneClickOptions o;
   o.method = method;
+  std::map<std::string, double> stage_s;  // stage -> seconds summed over every call
   for (auto _ : state) {
     for (const cv::Point& p : s.seeds) {
       const OneClickResult r = SegmentAtPixel(s.input, p.x, p.y, o);
       benchmark::DoNotOptimize(r.pixels);
+      for (const auto& [stage, sec] : r.timings_s) stage_s[stage] += sec;
     }
   }
   const auto objects = static_cast<double>(s.seeds.size());
   state.counters["objects"] = objects;
+  // Wall seconds per object of each stage (SegmentAtPixel's timings), as counters "t_<stage>".
+  const double calls = objects * static_cast<double>(state.iterations());
+  for (const auto& [stage, sec] : stage_s) state.counters["t_" + stage] = sec / calls;
   state.counters["s_per_object"] =
       benchmark::Counter(objects * static_cast<double>(state.iterations()),
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
@@ -70,15 +78,18 @@ void BM_OneClick(benchmark::State& state, OneClickMethod method) {
 BENCHMARK_CAPTURE(BM_OneClick, ch4, OneClickMethod::kChapter4)
     ->Name("seg_oneclick/ch4")
     ->Unit(benchmark::kMillisecond)
-    ->Iterations(2);
+    ->Iterations(2)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_OneClick, ch3, OneClickMethod::kChapter3)
     ->Name("seg_oneclick/ch3")
     ->Unit(benchmark::kMillisecond)
-    ->Iterations(2);
+    ->Iterations(2)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_OneClick, bk2010, OneClickMethod::kBk2010)
     ->Name("seg_oneclick/bk2010")
     ->Unit(benchmark::kMillisecond)
-    ->Iterations(2);
+    ->Iterations(2)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace armeye

@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include <opencv2/core/utility.hpp>
+
 #include "armeye/perception/normals.hpp"
 
 namespace armeye {
@@ -62,86 +64,90 @@ cv::Mat HoughNormals(const cv::Mat& points, const HoughNormalOptions& o, const c
   // vote count and the sum of the normals that fell in it.
   const int nb_side = o.bins;
   const int nb = nb_side * nb_side;
-  std::vector<int> votes(static_cast<std::size_t>(nb));
-  std::vector<cv::Vec3f> sums(static_cast<std::size_t>(nb));
-  std::vector<int> touched;
-  std::vector<cv::Vec3f> nbr(
-      static_cast<std::size_t>((2 * o.half_window_px + 1) * (2 * o.half_window_px + 1)));
   const float scale = static_cast<float>(nb_side) / 4.0f;  // projected disk radius 2
-  for (int y = 0; y < points.rows; ++y) {
-    for (int x = 0; x < points.cols; ++x) {
-      if (!mask.empty() && !mask.at<std::uint8_t>(y, x)) continue;
-      const cv::Vec3f p0 = points.at<cv::Vec3f>(y, x);
-      if (!std::isfinite(p0[2])) continue;
-      // The valid neighbours relative to p0, and the window's extent (largest squared offset).
-      std::size_t count = 0;
-      float extent2 = 0;
-      const int y0 = std::max(0, y - r), y1 = std::min(points.rows - 1, y + r);
-      const int x0 = std::max(0, x - r), x1 = std::min(points.cols - 1, x + r);
-      for (int yy = y0; yy <= y1; ++yy) {
-        const cv::Vec3f* row = points.ptr<cv::Vec3f>(yy);
-        for (int xx = x0; xx <= x1; ++xx) {
-          const cv::Vec3f& q = row[xx];
-          if (!std::isfinite(q[2]) || (xx == x && yy == y)) continue;
-          const cv::Vec3f d(q[0] - p0[0], q[1] - p0[1], q[2] - p0[2]);
-          extent2 = std::max(extent2, d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-          nbr[count++] = d;
+  // Rows in parallel: every pixel draws from its own random stream and writes only its own
+  // normal, so the result does not depend on the split. Each stripe has its own accumulator.
+  cv::parallel_for_(cv::Range(0, points.rows), [&](const cv::Range& rows) {
+    std::vector<int> votes(static_cast<std::size_t>(nb));
+    std::vector<cv::Vec3f> sums(static_cast<std::size_t>(nb));
+    std::vector<int> touched;
+    std::vector<cv::Vec3f> nbr(
+        static_cast<std::size_t>((2 * o.half_window_px + 1) * (2 * o.half_window_px + 1)));
+    for (int y = rows.start; y < rows.end; ++y) {
+      for (int x = 0; x < points.cols; ++x) {
+        if (!mask.empty() && !mask.at<std::uint8_t>(y, x)) continue;
+        const cv::Vec3f p0 = points.at<cv::Vec3f>(y, x);
+        if (!std::isfinite(p0[2])) continue;
+        // The valid neighbours relative to p0, and the window's extent (largest squared offset).
+        std::size_t count = 0;
+        float extent2 = 0;
+        const int y0 = std::max(0, y - r), y1 = std::min(points.rows - 1, y + r);
+        const int x0 = std::max(0, x - r), x1 = std::min(points.cols - 1, x + r);
+        for (int yy = y0; yy <= y1; ++yy) {
+          const cv::Vec3f* row = points.ptr<cv::Vec3f>(yy);
+          for (int xx = x0; xx <= x1; ++xx) {
+            const cv::Vec3f& q = row[xx];
+            if (!std::isfinite(q[2]) || (xx == x && yy == y)) continue;
+            const cv::Vec3f d(q[0] - p0[0], q[1] - p0[1], q[2] - p0[2]);
+            extent2 = std::max(extent2, d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            nbr[count++] = d;
+          }
         }
-      }
-      if (static_cast<int>(count) < o.min_points) continue;
-      const float min_edge2 =
-          static_cast<float>(o.min_edge_fraction * o.min_edge_fraction) * extent2;
-      PixelRng rng(o.seed, x, y);
-      const auto n_nbr = static_cast<std::uint32_t>(count);
-      touched.clear();
-      int best = -1, best_votes = 0, second_votes = 0;
-      const float view_len = std::sqrt(p0.dot(p0));
-      const cv::Vec3f view = p0 * (1.0f / view_len);
-      for (int t = 0; t < o.triangles; ++t) {
-        const cv::Vec3f& a = nbr[rng.Below(n_nbr)];
-        const cv::Vec3f& b = nbr[rng.Below(n_nbr)];
-        const cv::Vec3f ab = b - a;
-        if (a.dot(a) < min_edge2 || b.dot(b) < min_edge2 || ab.dot(ab) < min_edge2) continue;
-        cv::Vec3f n = a.cross(b);
-        const float len = std::sqrt(n.dot(n));
-        if (!(len > 0)) continue;
-        n *= 1.0f / len;
-        if (n.dot(view) > 0) n = -n;  // toward the camera
-        // Lambert azimuthal equal-area projection with the pole at -z (toward the camera): the
-        // sphere minus the antipode maps onto the disk of radius 2.
-        const float m = -n[2];
-        const float k = std::sqrt(2.0f / std::max(1.0f + m, 1e-6f));
-        const float X = n[0] * k, Y = n[1] * k;
-        const int bx = std::clamp(static_cast<int>((X + 2.0f) * scale), 0, nb_side - 1);
-        const int by = std::clamp(static_cast<int>((Y + 2.0f) * scale), 0, nb_side - 1);
-        const int bin = by * nb_side + bx;
-        if (votes[static_cast<std::size_t>(bin)] == 0) touched.push_back(bin);
-        const int v = ++votes[static_cast<std::size_t>(bin)];
-        sums[static_cast<std::size_t>(bin)] += n;
-        if (bin == best) {
-          best_votes = v;
-        } else if (v > best_votes) {
-          second_votes = best_votes;
-          best_votes = v;
-          best = bin;
-        } else if (v > second_votes) {
-          second_votes = v;
+        if (static_cast<int>(count) < o.min_points) continue;
+        const float min_edge2 =
+            static_cast<float>(o.min_edge_fraction * o.min_edge_fraction) * extent2;
+        PixelRng rng(o.seed, x, y);
+        const auto n_nbr = static_cast<std::uint32_t>(count);
+        touched.clear();
+        int best = -1, best_votes = 0, second_votes = 0;
+        const float view_len = std::sqrt(p0.dot(p0));
+        const cv::Vec3f view = p0 * (1.0f / view_len);
+        for (int t = 0; t < o.triangles; ++t) {
+          const cv::Vec3f& a = nbr[rng.Below(n_nbr)];
+          const cv::Vec3f& b = nbr[rng.Below(n_nbr)];
+          const cv::Vec3f ab = b - a;
+          if (a.dot(a) < min_edge2 || b.dot(b) < min_edge2 || ab.dot(ab) < min_edge2) continue;
+          cv::Vec3f n = a.cross(b);
+          const float len = std::sqrt(n.dot(n));
+          if (!(len > 0)) continue;
+          n *= 1.0f / len;
+          if (n.dot(view) > 0) n = -n;  // toward the camera
+          // Lambert azimuthal equal-area projection with the pole at -z (toward the camera): the
+          // sphere minus the antipode maps onto the disk of radius 2.
+          const float m = -n[2];
+          const float k = std::sqrt(2.0f / std::max(1.0f + m, 1e-6f));
+          const float X = n[0] * k, Y = n[1] * k;
+          const int bx = std::clamp(static_cast<int>((X + 2.0f) * scale), 0, nb_side - 1);
+          const int by = std::clamp(static_cast<int>((Y + 2.0f) * scale), 0, nb_side - 1);
+          const int bin = by * nb_side + bx;
+          if (votes[static_cast<std::size_t>(bin)] == 0) touched.push_back(bin);
+          const int v = ++votes[static_cast<std::size_t>(bin)];
+          sums[static_cast<std::size_t>(bin)] += n;
+          if (bin == best) {
+            best_votes = v;
+          } else if (v > best_votes) {
+            second_votes = best_votes;
+            best_votes = v;
+            best = bin;
+          } else if (v > second_votes) {
+            second_votes = v;
+          }
+          // Boulch and Marlet's stopping rule in its exact form: stop once the remaining triangles
+          // cannot change the winning bin.
+          if (best_votes - second_votes > o.triangles - 1 - t) break;
         }
-        // Boulch and Marlet's stopping rule in its exact form: stop once the remaining triangles
-        // cannot change the winning bin.
-        if (best_votes - second_votes > o.triangles - 1 - t) break;
-      }
-      if (best >= 0) {
-        cv::Vec3f n = sums[static_cast<std::size_t>(best)];
-        const float len = std::sqrt(n.dot(n));
-        if (len > 0) normals.at<cv::Vec3f>(y, x) = n * (1.0f / len);
-      }
-      for (int bin : touched) {
-        votes[static_cast<std::size_t>(bin)] = 0;
-        sums[static_cast<std::size_t>(bin)] = cv::Vec3f(0, 0, 0);
+        if (best >= 0) {
+          cv::Vec3f n = sums[static_cast<std::size_t>(best)];
+          const float len = std::sqrt(n.dot(n));
+          if (len > 0) normals.at<cv::Vec3f>(y, x) = n * (1.0f / len);
+        }
+        for (int bin : touched) {
+          votes[static_cast<std::size_t>(bin)] = 0;
+          sums[static_cast<std::size_t>(bin)] = cv::Vec3f(0, 0, 0);
+        }
       }
     }
-  }
+  });
   return normals;
 }
 
