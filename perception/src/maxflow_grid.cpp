@@ -386,6 +386,96 @@ void GridMaxFlow<Cap>::AdoptSink(std::int32_t i) {
 template <typename Cap>
 typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Solve(const GridGraph8<Cap>& graph) {
   Init(graph);
+  prev_ = graph;
+  has_prev_ = true;
+  return Run();
+}
+
+template <typename Cap>
+typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Resolve(const GridGraph8<Cap>& graph) {
+  if (!has_prev_ || graph.width != prev_.width || graph.height != prev_.height) {
+    return Solve(graph);
+  }
+  {
+    std::string e;
+    if (!graph.IsValid(&e)) throw std::invalid_argument(e);
+  }
+  // The residual graph R of the last flow F satisfies E_old(x) = F + E_R(x) for every cut x, so
+  // E_new(x) = F + E_R(x) + (E_new - E_old)(x): the capacity changes are added to R. A residual
+  // arc that would turn negative (the new capacity is below the flow it carries) is rewritten
+  // with a [x_i = S, x_j = T] = a [x_i = S] - a [x_j = S] + a [x_j = S, x_i = T]: the reverse
+  // arc absorbs it (r_ij + r_ji = c_ij + c_ji >= 0 stays) and the two terminal terms go to the
+  // nodes (Kohli and Torr 2005). Terminal terms are folded as A [x = T] + B [x = S] =
+  // min(A, B) + residual, the min(A, B) into the flow value.
+  const int w = graph.width, h = graph.height;
+  const std::size_t n_in = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  std::vector<Cap>& add_s = scratch_s_;  // added cost of the pixel ending on the sink side
+  std::vector<Cap>& add_t = scratch_t_;  // added cost of the pixel ending on the source side
+  add_s.resize(n_in);
+  add_t.resize(n_in);
+  for (std::size_t i = 0; i < n_in; ++i) {
+    add_s[i] = graph.source_cap[i] - prev_.source_cap[i];
+    add_t[i] = graph.sink_cap[i] - prev_.sink_cap[i];
+  }
+  Cap* rc = rc_.data();
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * w + x;
+      const std::size_t p = static_cast<std::size_t>(y + 1) * wp_ + x + 1;
+      for (int k = 4; k < 8; ++k) {  // each undirected neighbour pair once
+        if (!InGrid<Cap>(x, y, k, w, h)) continue;
+        const std::size_t j = i + static_cast<std::size_t>(kGridDy[k] * w + kGridDx[k]);
+        const std::size_t q = p + static_cast<std::size_t>(off_[k]);
+        Cap& r_ij = rc[p * 8 + k];
+        Cap& r_ji = rc[q * 8 + (7 - k)];
+        r_ij += graph.arc_cap[i * 8 + k] - prev_.arc_cap[i * 8 + k];
+        r_ji += graph.arc_cap[j * 8 + (7 - k)] - prev_.arc_cap[j * 8 + (7 - k)];
+        if (r_ij < Cap(0)) {
+          add_t[i] += r_ij;
+          add_t[j] -= r_ij;
+          r_ji = std::max(Cap(0), static_cast<Cap>(r_ji + r_ij));
+          r_ij = Cap(0);
+        } else if (r_ji < Cap(0)) {
+          add_t[j] += r_ji;
+          add_t[i] -= r_ji;
+          r_ij = std::max(Cap(0), static_cast<Cap>(r_ij + r_ji));
+          r_ji = Cap(0);
+        }
+      }
+    }
+  }
+  // Fresh search trees over the updated residual graph.
+  orphans_.clear();
+  orphan_head_ = 0;
+  queue_head_ = queue_tail_ = -1;
+  time_ = 0;
+  stats_ = {};
+  const Node free_node{Cap(0), -1, 0, 0, kFree, 0};
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * w + x;
+      const std::int32_t p = (y + 1) * wp_ + x + 1;
+      Node& nd = nodes_[static_cast<std::size_t>(p)];
+      const Cap tr = nd.tr;
+      const Cap a = std::max(tr, Cap(0)) + add_s[i];
+      const Cap b = std::max(static_cast<Cap>(-tr), Cap(0)) + add_t[i];
+      flow_ += static_cast<Flow>(std::min(a, b));
+      nd = free_node;
+      nd.tr = a - b;
+      if (nd.tr != Cap(0)) {
+        nd.parent = kTerminal;
+        nd.sink = nd.tr < Cap(0);
+        nd.dist = 1;
+        SetActive(p);
+      }
+    }
+  }
+  prev_ = graph;
+  return Run();
+}
+
+template <typename Cap>
+typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Run() {
   Cap* rc = rc_.data();
   Node* nd = nodes_.data();
   std::int32_t current = -1;

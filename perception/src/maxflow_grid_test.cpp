@@ -102,6 +102,49 @@ TEST(GridMaxFlow, ReusesItsBuffersAcrossSolvesOfDifferentSizes) {
   EXPECT_DOUBLE_EQ(s.Solve(a), fa);
 }
 
+TEST(GridMaxFlow, ResolveFromThePreviousFlowGivesTheFreshSolvesFlowAndCut) {
+  // A sequence of graphs, each a perturbation of the last (capacities raised, lowered below the
+  // flow they carry, zeroed) and one unrelated graph: Resolve must match a fresh Solve exactly
+  // (integer capacities) and within rounding (double).
+  GridMaxFlow<std::int32_t> warm;
+  GridMaxFlow<double> warm_d;
+  std::mt19937 rng(5);
+  auto g = RandomGraph<std::int32_t>(31, 23, 40, 0.2);
+  std::int64_t warm_aug = 0, fresh_aug = 0;  // over the perturbation steps
+  for (int step = 0; step < 8; ++step) {
+    if (step == 5) {
+      g = RandomGraph<std::int32_t>(31, 23, 41, 0.2);
+    } else if (step > 0) {
+      const auto p = RandomGraph<std::int32_t>(31, 23, 50 + step, 0.5);
+      for (std::size_t i = 0; i < g.source_cap.size(); ++i) {
+        g.source_cap[i] = rng() % 3 == 0 ? p.source_cap[i] : g.source_cap[i];
+        g.sink_cap[i] = rng() % 3 == 0 ? p.sink_cap[i] : g.sink_cap[i];
+      }
+      for (std::size_t i = 0; i < g.arc_cap.size(); ++i) {
+        if (rng() % 3 == 0) g.arc_cap[i] = p.arc_cap[i];
+      }
+    }
+    GridGraph8<double> gd(g.width, g.height);
+    for (std::size_t i = 0; i < g.source_cap.size(); ++i) {
+      gd.source_cap[i] = 0.37 * g.source_cap[i];
+      gd.sink_cap[i] = 0.37 * g.sink_cap[i];
+    }
+    for (std::size_t i = 0; i < g.arc_cap.size(); ++i) gd.arc_cap[i] = 0.37 * g.arc_cap[i];
+    GridMaxFlow<std::int32_t> fresh;
+    GridMaxFlow<double> fresh_d;
+    EXPECT_EQ(warm.Resolve(g), fresh.Solve(g)) << "step " << step;
+    EXPECT_EQ(warm.SourceSide(), fresh.SourceSide()) << "step " << step;
+    const double f = fresh_d.Solve(gd);
+    EXPECT_NEAR(warm_d.Resolve(gd), f, 1e-9 * f) << "step " << step;
+    EXPECT_EQ(warm_d.SourceSide(), fresh_d.SourceSide()) << "step " << step;
+    if (step > 0 && step != 5) {
+      warm_aug += warm.stats().augmentations;
+      fresh_aug += fresh.stats().augmentations;
+    }
+  }
+  EXPECT_LT(warm_aug, fresh_aug);
+}
+
 TEST(GridMaxFlow, PutsIsolatedPixelsOnTheSinkSide) {
   GridGraph8<float> g(5, 5);
   g.source_cap[12] = 3.0f;  // centre pixel tied to the source only

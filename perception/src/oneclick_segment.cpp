@@ -574,7 +574,8 @@ struct Ch4Cut {
 };
 
 // One cut on the active box (eq. 4.1 with the pairwise term of eq. 4.4 and the learned metric),
-// built straight into `graph` (reused across iterations); the mask comes back window-sized. The
+// built straight into `graph` (reused across iterations) and solved from the previous cut's flow
+// (GridMaxFlow::Resolve: the same cut as a fresh solve); the mask comes back window-sized. The
 // energy is the max-flow value plus the unaries' common part min(cost_object, cost_background)
 // of the free pixels (the hard constraints are never violated: their t-links exceed every
 // pixel's n-link sum).
@@ -619,7 +620,7 @@ Ch4Cut CutCh4(const Ch4Scene& s, const Ch4Models& models, const Ch4Metric& metri
   const double common =
       segment_detail::SetTerminalLinks(hard, models.cost_object, models.cost_background, &g);
   Ch4Cut cut;
-  cut.energy = solver->Solve(g) + common;
+  cut.energy = solver->Resolve(g) + common;  // from the last iteration's flow
   const auto& side = solver->SourceSide();
   cut.mask = cv::Mat(w.rect.size(), CV_8U, cv::Scalar(0));
   for (int y = 0; y < H; ++y) {

@@ -76,6 +76,13 @@ class GridMaxFlow {
   /// std::invalid_argument otherwise) and returns its value, which equals the minimum cut cost.
   Flow Solve(const GridGraph8<Cap>& graph);
 
+  /// The same result as Solve(graph) (max-flow value and minimal source side, up to the rounding
+  /// of Cap), starting from the flow of the previous Solve or Resolve instead of zero (dynamic
+  /// graph cuts, Kohli and Torr 2005): the capacity changes are applied to the residual graph
+  /// and only the difference is augmented, which is fast when the graph changed little. Without
+  /// a previous solve of the same size it is Solve. Throws like Solve.
+  Flow Resolve(const GridGraph8<Cap>& graph);
+
   /// After Solve: 1 for pixels on the source side of the minimum cut (reachable from the source
   /// in the residual graph), else 0; row-major, width * height entries.
   const std::vector<std::uint8_t>& SourceSide() const { return source_side_; }
@@ -95,6 +102,7 @@ class GridMaxFlow {
   static constexpr std::uint8_t kFree = 10;
 
   void Init(const GridGraph8<Cap>& graph);
+  Flow Run();  // grows, augments and adopts until no augmenting path is left
   void SetActive(std::int32_t i);
   std::int32_t NextActive();
   void Augment(std::int32_t s_node, std::int32_t t_node, int k);
@@ -112,6 +120,9 @@ class GridMaxFlow {
   Flow flow_ = 0;
   std::vector<std::uint8_t> source_side_;
   GridMaxFlowStats stats_;
+  GridGraph8<Cap> prev_;  // the capacities of the last solve (Resolve applies the change)
+  bool has_prev_ = false;
+  std::vector<Cap> scratch_s_, scratch_t_;
 };
 
 extern template struct GridGraph8<float>;
