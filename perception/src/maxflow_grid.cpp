@@ -385,6 +385,7 @@ void GridMaxFlow<Cap>::AdoptSink(std::int32_t i) {
 
 template <typename Cap>
 typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Solve(const GridGraph8<Cap>& graph) {
+  has_prev_ = false;  // Init may throw half-way
   Init(graph);
   prev_ = graph;
   has_prev_ = true;
@@ -396,10 +397,14 @@ typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Resolve(const GridGraph8<Cap>&
   if (!has_prev_ || graph.width != prev_.width || graph.height != prev_.height) {
     return Solve(graph);
   }
-  {
+  const std::size_t n_cap = static_cast<std::size_t>(graph.width) * graph.height;
+  if (graph.source_cap.size() != n_cap || graph.sink_cap.size() != n_cap ||
+      graph.arc_cap.size() != n_cap * 8) {
     std::string e;
-    if (!graph.IsValid(&e)) throw std::invalid_argument(e);
+    graph.IsValid(&e);
+    throw std::invalid_argument(e);
   }
+  bool bad = false;  // checked on the way (IsValid names the problem)
   // The residual graph R of the last flow F satisfies E_old(x) = F + E_R(x) for every cut x, so
   // E_new(x) = F + E_R(x) + (E_new - E_old)(x): the capacity changes are added to R. A residual
   // arc that would turn negative (the new capacity is below the flow it carries) is rewritten
@@ -414,14 +419,23 @@ typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Resolve(const GridGraph8<Cap>&
   add_s.resize(n_in);
   add_t.resize(n_in);
   for (std::size_t i = 0; i < n_in; ++i) {
+    bad |= BadCap(graph.source_cap[i]) || BadCap(graph.sink_cap[i]);
     add_s[i] = graph.source_cap[i] - prev_.source_cap[i];
     add_t[i] = graph.sink_cap[i] - prev_.sink_cap[i];
   }
+  for (const Cap c : graph.arc_cap) bad |= BadCap(c);
   Cap* rc = rc_.data();
   for (int y = 0; y < h; ++y) {
+    const bool edge_row = y == 0 || y == h - 1;
     for (int x = 0; x < w; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * w + x;
       const std::size_t p = static_cast<std::size_t>(y + 1) * wp_ + x + 1;
+      if (edge_row || x == 0 || x == w - 1) {
+        for (int k = 0; k < 8; ++k) {
+          if (graph.arc_cap[i * 8 + k] != Cap(0) && !InGrid<Cap>(x, y, k, w, h)) bad = true;
+        }
+      }
+      if (bad) continue;
       for (int k = 4; k < 8; ++k) {  // each undirected neighbour pair once
         if (!InGrid<Cap>(x, y, k, w, h)) continue;
         const std::size_t j = i + static_cast<std::size_t>(kGridDy[k] * w + kGridDx[k]);
@@ -443,6 +457,13 @@ typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Resolve(const GridGraph8<Cap>&
         }
       }
     }
+  }
+  if (bad) {
+    // The residual graph was changed in part: the next Resolve starts from scratch.
+    has_prev_ = false;
+    std::string e;
+    graph.IsValid(&e);
+    throw std::invalid_argument(e);
   }
   // Fresh search trees over the updated residual graph.
   orphans_.clear();

@@ -143,6 +143,13 @@ TEST(GridMaxFlow, ResolveFromThePreviousFlowGivesTheFreshSolvesFlowAndCut) {
     }
   }
   EXPECT_LT(warm_aug, fresh_aug);
+  // An invalid graph is refused and the next Resolve starts over correctly.
+  auto bad = g;
+  bad.sink_cap[7] = -1;
+  EXPECT_THROW(warm.Resolve(bad), std::invalid_argument);
+  GridMaxFlow<std::int32_t> fresh;
+  EXPECT_EQ(warm.Resolve(g), fresh.Solve(g));
+  EXPECT_EQ(warm.SourceSide(), fresh.SourceSide());
 }
 
 TEST(GridMaxFlow, PutsIsolatedPixelsOnTheSinkSide) {
