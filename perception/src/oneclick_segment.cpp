@@ -5,6 +5,7 @@
 #include <random>
 #include <stdexcept>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "armeye/perception/segment_oneclick.hpp"
@@ -325,24 +326,27 @@ void PrecomputeEdges(Ch4Scene* s, const cv::Mat& never) {
   const cv::Rect ab = s->active;
   s->edge_rho.assign(static_cast<std::size_t>(ab.area()) * 4, cv::Vec4f(0, 0, 0, 0));
   s->edge_type.assign(static_cast<std::size_t>(ab.area()) * 4, 255);
-  for (int y = ab.y; y < ab.br().y; ++y) {
-    const std::uint8_t* n0 = never.ptr<std::uint8_t>(y);
-    for (int x = ab.x; x < ab.br().x; ++x) {
-      for (int c = 0; c < 4; ++c) {
-        const int k = 4 + c;
-        const int nx = x + kGridDx[k], ny = y + kGridDy[k];
-        if (nx < ab.x || ny < ab.y || nx >= ab.br().x || ny >= ab.br().y) continue;
-        if (n0[x] && never.at<std::uint8_t>(ny, nx)) continue;
-        const cv::Point a(x, y), b(nx, ny);
-        const std::size_t e = static_cast<std::size_t>((y - ab.y) * ab.width + (x - ab.x)) * 4 +
-                              static_cast<std::size_t>(c);
-        const Eigen::Vector4d r = Rho(*s, a, b, s->texture_offset_px);
-        s->edge_rho[e] = cv::Vec4f(static_cast<float>(r[0]), static_cast<float>(r[1]),
-                                   static_cast<float>(r[2]), static_cast<float>(r[3]));
-        s->edge_type[e] = static_cast<std::uint8_t>(Junction(*s, a, b));
+  // Rows in parallel: every edge writes its own slot.
+  cv::parallel_for_(cv::Range(ab.y, ab.br().y), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const std::uint8_t* n0 = never.ptr<std::uint8_t>(y);
+      for (int x = ab.x; x < ab.br().x; ++x) {
+        for (int c = 0; c < 4; ++c) {
+          const int k = 4 + c;
+          const int nx = x + kGridDx[k], ny = y + kGridDy[k];
+          if (nx < ab.x || ny < ab.y || nx >= ab.br().x || ny >= ab.br().y) continue;
+          if (n0[x] && never.at<std::uint8_t>(ny, nx)) continue;
+          const cv::Point a(x, y), b(nx, ny);
+          const std::size_t e = static_cast<std::size_t>((y - ab.y) * ab.width + (x - ab.x)) * 4 +
+                                static_cast<std::size_t>(c);
+          const Eigen::Vector4d r = Rho(*s, a, b, s->texture_offset_px);
+          s->edge_rho[e] = cv::Vec4f(static_cast<float>(r[0]), static_cast<float>(r[1]),
+                                     static_cast<float>(r[2]), static_cast<float>(r[3]));
+          s->edge_type[e] = static_cast<std::uint8_t>(Junction(*s, a, b));
+        }
       }
     }
-  }
+  });
 }
 
 struct Ch4Models {
@@ -601,19 +605,23 @@ Ch4Cut CutCh4(const Ch4Scene& s, const Ch4Models& models, const Ch4Metric& metri
     L[static_cast<std::size_t>(a)] = sl.cast<float>();
   }
   const float inv_nu = static_cast<float>(1.0 / o.nu), inv_t = static_cast<float>(1.0 / o.T);
-  for (int y = 0; y < H; ++y) {
-    for (int x = 0; x < W; ++x) {
-      const int i = y * W + x;
-      for (int c = 0; c < 4; ++c) {
-        const std::size_t e = static_cast<std::size_t>(i) * 4 + static_cast<std::size_t>(c);
-        const std::uint8_t t = s.edge_type[e];
-        if (t == 255) continue;  // both ends hard background (or off the box): never cut
-        const Eigen::Map<const Eigen::Vector4f> r(&s.edge_rho[e][0]);
-        const float d2 = r.dot(L[t] * r);  // dist^2 of eq. 4.4 (eq. 4.9 squared)
-        g.AddSymmetric(i, 4 + c, std::exp(-d2 * inv_nu) / segment_detail::kEdgeLengthPx[c] * inv_t);
+  // Rows in parallel: each of an edge's two arcs is written by that edge alone.
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      for (int x = 0; x < W; ++x) {
+        const int i = y * W + x;
+        for (int c = 0; c < 4; ++c) {
+          const std::size_t e = static_cast<std::size_t>(i) * 4 + static_cast<std::size_t>(c);
+          const std::uint8_t t = s.edge_type[e];
+          if (t == 255) continue;  // both ends hard background (or off the box): never cut
+          const Eigen::Map<const Eigen::Vector4f> r(&s.edge_rho[e][0]);
+          const float d2 = r.dot(L[t] * r);  // dist^2 of eq. 4.4 (eq. 4.9 squared)
+          g.AddSymmetric(i, 4 + c,
+                         std::exp(-d2 * inv_nu) / segment_detail::kEdgeLengthPx[c] * inv_t);
+        }
       }
     }
-  }
+  });
   cv::Mat hard(H, W, CV_8U, cv::Scalar(0));
   hard.setTo(2, never(act));
   if (!hard_object.empty()) hard.setTo(1, hard_object(act));
@@ -685,13 +693,31 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
       bg_model = bg & near;
       if (cv::countNonZero(bg_model) < 50) bg_model = bg;
     }
-    const Ch4Models models = BuildUnaries(s, obj, bg_model, o);
-    t_models += Since(t1);
-    t1 = Clock::now();
-    // Dissimilar points from the region known to be background: the ring and beyond it.
-    const Ch4Metric metric =
-        LearnPairwise(s, obj, bg_far, bg_model, o, init, 977u * static_cast<unsigned>(it));
-    t_dml += Since(t1);
+    t_models += Since(t1);  // the background window
+    // The region models and the metric read the same regions and nothing of each other: one
+    // task each, on both cores (each timed on its own; they overlap in wall time).
+    Ch4Models models;
+    Ch4Metric metric;
+    double s_models = 0, s_dml = 0;
+    cv::parallel_for_(
+        cv::Range(0, 2),
+        [&](const cv::Range& tasks) {
+          for (int task = tasks.start; task < tasks.end; ++task) {
+            const auto t2 = Clock::now();
+            if (task == 0) {
+              models = BuildUnaries(s, obj, bg_model, o);
+              s_models = Since(t2);
+            } else {
+              // Dissimilar points from the region known to be background: the ring and beyond.
+              metric = LearnPairwise(s, obj, bg_far, bg_model, o, init,
+                                     977u * static_cast<unsigned>(it));
+              s_dml = Since(t2);
+            }
+          }
+        },
+        2);
+    t_models += s_models;
+    t_dml += s_dml;
     last_metrics = metric.dml.metrics;
     init = &last_metrics;
     r.metrics = metric.dml.metrics;
