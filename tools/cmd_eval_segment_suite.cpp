@@ -158,6 +158,7 @@ int RunSuite(const SuiteOptions& opt) {
     } else {
       const DepthResult d = ReconstructDepth(scan);
       in.depth_m = d.depth_m;
+      in.confidence = d.confidence;  // ch3's seed_min_confidence; cropped into every window
       in.camera = d.camera;
     }
     double max_id = 0;

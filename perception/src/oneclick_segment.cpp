@@ -58,6 +58,10 @@ oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const O
   if (in.depth_m.size() != size || in.depth_m.type() != CV_32F) {
     throw std::invalid_argument("segment: depth must be CV_32F metres of the camera size");
   }
+  if (!in.confidence.empty() && (in.confidence.size() != size || in.confidence.type() != CV_32F)) {
+    throw std::invalid_argument(
+        "segment: confidence must be empty or CV_32F (0..1) of the camera size");
+  }
   if (u < 0 || v < 0 || u >= size.width || v >= size.height) {
     throw std::invalid_argument("segment: seed (" + std::to_string(u) + ", " + std::to_string(v) +
                                 ") is outside the " + std::to_string(size.width) + "x" +
@@ -126,6 +130,7 @@ oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const O
   }
   w.input.image = in.image(w.rect);
   w.input.depth_m = in.depth_m(w.rect);
+  if (!in.confidence.empty()) w.input.confidence = in.confidence(w.rect);
   w.input.camera = in.camera;
   w.input.camera.width = w.rect.width;
   w.input.camera.height = w.rect.height;

@@ -141,6 +141,34 @@ TEST(SegmentAtPixel, RejectsSeedsOutsideTheImageOrWithoutDepth) {
   EXPECT_THROW(SegmentAtPixel(s.in, 120, 85, o), std::invalid_argument);
 }
 
+TEST(SegmentAtPixel, TakesTheDepthConfidenceIntoItsWindowAndRejectsAWrongOne) {
+  Scene s = TableWithBox(false, 1);
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  for (OneClickMethod m :
+       {OneClickMethod::kChapter4, OneClickMethod::kChapter3, OneClickMethod::kBk2010}) {
+    o.method = m;
+    s.in.confidence = cv::Mat();
+    const cv::Mat without = SegmentAtPixel(s.in, 120, 85, o).mask;
+    s.in.confidence = cv::Mat(s.in.depth_m.size(), CV_32F, cv::Scalar(1.0f));  // fully confident
+    EXPECT_EQ(cv::countNonZero(SegmentAtPixel(s.in, 120, 85, o).mask != without), 0)
+        << OneClickMethodName(m);
+  }
+  // Chapter 3 reads it: depth this unsure seeds no object there, so the one-click seeds cut.
+  o.method = OneClickMethod::kChapter3;
+  s.in.confidence.setTo(0.5f);
+  const OneClickResult r = SegmentAtPixel(s.in, 120, 85, o);
+  ASSERT_FALSE(r.history.empty());
+  EXPECT_NE(r.history.front().event.find("no chapter-3 object"), std::string::npos);
+  s.in.confidence = cv::Mat(10, 10, CV_32F, cv::Scalar(1.0f));
+  try {
+    SegmentAtPixel(s.in, 120, 85, o);
+    ADD_FAILURE() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("confidence"), std::string::npos);
+  }
+}
+
 TEST(BinnedKde, SmoothsEveryDimensionWithTheGaussianKernel) {
   const float lo[3] = {0, 0, 0}, hi[3] = {16, 16, 16};
   oneclick_detail::BinnedKde kde(3, 16, lo, hi);

@@ -18,12 +18,14 @@
 // dominant plane, background), Gaussian position/disparity object model, colour models, Potts
 // smoothness, alpha-expansion graph cuts, iterated.
 //
-// Inputs: SegmentInput (the same as the chapter-3 Segment()), the seed pixel (u, v) and
-// OneClickOptions. Output: OneClickResult (object mask, points, box, learned matrices, iteration
-// history). Pure computation, no I/O; SegmentAtPixel is thread-safe (no shared state). Bad input
-// throws std::invalid_argument with one line naming it: invalid options, image/depth/camera
-// mismatch, a seed outside the image, or no valid depth within seed_search_px of the seed (a
-// click on a depth hole seeds at the nearest pixel with depth, reported in the result).
+// Inputs: SegmentInput (the same as the chapter-3 Segment(); its optional depth confidence goes
+// to the chapter-3 pipeline whole and into the work window cropped with the image and depth),
+// the seed pixel (u, v) and OneClickOptions. Output: OneClickResult (object mask, points, box,
+// learned matrices, iteration history). Pure computation, no I/O; SegmentAtPixel is thread-safe (no
+// shared state). Bad input throws std::invalid_argument with one line naming it: invalid options,
+// image/depth/confidence/ camera mismatch, a seed outside the image, or no valid depth within
+// seed_search_px of the seed (a click on a depth hole seeds at the nearest pixel with depth,
+// reported in the result).
 #pragma once
 
 #include <array>
