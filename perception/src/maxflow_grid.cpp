@@ -385,17 +385,19 @@ void GridMaxFlow<Cap>::AdoptSink(std::int32_t i) {
 
 template <typename Cap>
 typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Solve(const GridGraph8<Cap>& graph) {
-  has_prev_ = false;  // Init may throw half-way
+  has_prev_ = false;  // only Resolve keeps the capacities (a copy of the graph)
   Init(graph);
-  prev_ = graph;
-  has_prev_ = true;
   return Run();
 }
 
 template <typename Cap>
 typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Resolve(const GridGraph8<Cap>& graph) {
   if (!has_prev_ || graph.width != prev_.width || graph.height != prev_.height) {
-    return Solve(graph);
+    has_prev_ = false;  // Init may throw half-way
+    Init(graph);
+    prev_ = graph;
+    has_prev_ = true;
+    return Run();
   }
   const std::size_t n_cap = static_cast<std::size_t>(graph.width) * graph.height;
   if (graph.source_cap.size() != n_cap || graph.sink_cap.size() != n_cap ||

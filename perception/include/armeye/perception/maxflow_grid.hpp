@@ -77,10 +77,12 @@ class GridMaxFlow {
   Flow Solve(const GridGraph8<Cap>& graph);
 
   /// The same result as Solve(graph) (max-flow value and minimal source side, up to the rounding
-  /// of Cap), starting from the flow of the previous Solve or Resolve instead of zero (dynamic
+  /// of Cap), starting from the flow of the previous Resolve instead of zero (dynamic
   /// graph cuts, Kohli and Torr 2005): the capacity changes are applied to the residual graph
   /// and only the difference is augmented, which is fast when the graph changed little. Without
-  /// a previous solve of the same size it is Solve. Throws like Solve.
+  /// a previous Resolve of the same size it starts from zero flow. Keeps a copy of the
+  /// capacities for the next Resolve (Solve does not, and makes the next Resolve start over).
+  /// Throws like Solve.
   Flow Resolve(const GridGraph8<Cap>& graph);
 
   /// After Solve: 1 for pixels on the source side of the minimum cut (reachable from the source
