@@ -89,6 +89,25 @@ TEST(SegmentAtPixel, CutsTheClickedBoxWithEveryMethod) {
   }
 }
 
+TEST(SegmentAtPixel, LeavesTheCallersDepthUntouchedSoEveryMethodSeesTheSameInput) {
+  // The chapter-3 features once wrote the median-smoothed depth into the caller's buffer: a
+  // second click (or method) on the same input then saw other depth and cut another mask.
+  const Scene s = TableWithBox(false, 2);
+  const cv::Mat depth_before = s.in.depth_m.clone(), image_before = s.in.image.clone();
+  for (OneClickMethod m :
+       {OneClickMethod::kChapter4, OneClickMethod::kChapter3, OneClickMethod::kBk2010}) {
+    OneClickOptions o;
+    o.method = m;  // default median: the case that wrote through
+    const OneClickResult first = SegmentAtPixel(s.in, 120, 85, o);
+    const cv::Mat same_depth = (s.in.depth_m == depth_before) | (s.in.depth_m != s.in.depth_m);
+    EXPECT_EQ(cv::countNonZero(same_depth), static_cast<int>(same_depth.total()))
+        << OneClickMethodName(m);
+    EXPECT_EQ(cv::norm(s.in.image, image_before, cv::NORM_INF), 0.0) << OneClickMethodName(m);
+    const OneClickResult again = SegmentAtPixel(s.in, 120, 85, o);
+    EXPECT_EQ(cv::countNonZero(first.mask != again.mask), 0) << OneClickMethodName(m);
+  }
+}
+
 TEST(SegmentAtPixel, DetectsACollapseAndRecoversWithAHardSeed) {
   // Nothing distinguishes the object seed from the ring (figure 4.11): without the ellipsoid the
   // unaries carry no information, and with a strong smoothness term (small T) every edge around

@@ -190,11 +190,14 @@ void ComputeBaseFeatures(const SegmentInput& in, const SegmentParams& params, Sc
   }
   auto t0 = Clock::now();
   f->depth_m = in.depth_m;
-  cv::Mat depth_geo = in.depth_m;  // depth for the geometric features (gradient, curvature)
+  // Depth for the geometric features (gradient, curvature). The smoothed map is a new buffer: a
+  // header of in.depth_m as medianBlur's destination would be reused (same size and type) and
+  // overwrite the caller's depth.
+  cv::Mat depth_geo = in.depth_m;
   if (params.depth_median_ksize > 1) {
-    cv::Mat filled;
-    filled = in.depth_m.clone();
+    cv::Mat filled = in.depth_m.clone();
     cv::patchNaNs(filled, 0.0);
+    depth_geo = cv::Mat();
     cv::medianBlur(filled, depth_geo, params.depth_median_ksize);
     depth_geo.setTo(std::numeric_limits<float>::quiet_NaN(), filled <= 0);
   }

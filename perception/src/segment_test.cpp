@@ -90,6 +90,16 @@ TEST(Segment, CutsEveryBoxWithHighF1) {
   EXPECT_NEAR(r.objects[0].centroid_base_m.z(), 0.75, 0.01);  // identity pose: camera frame
 }
 
+TEST(Segment, LeavesTheCallersDepthUntouched) {
+  const Scene s = TableWithBoxes(2, 6);
+  const cv::Mat before = s.in.depth_m.clone();
+  SegmentParams params;
+  ASSERT_GT(params.depth_median_ksize, 1);  // the smoothing that once wrote into the input
+  Segment(s.in, params);
+  const cv::Mat same = (s.in.depth_m == before) | (s.in.depth_m != s.in.depth_m);
+  EXPECT_EQ(cv::countNonZero(same), static_cast<int>(same.total()));
+}
+
 TEST(Segment, ReportsNoObjectsOnAnEmptyTable) {
   const Scene s = TableWithBoxes(0, 3);
   const SegmentResult r = Segment(s.in, SegmentParams{});
