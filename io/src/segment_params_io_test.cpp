@@ -73,12 +73,11 @@ TEST_F(ParamsFileTest, EveryOneClickKeyRoundTripsThroughAFile) {
   EXPECT_EQ(OneClickOptionsToKeyValues(o), OneClickOptionsToKeyValues(OneClickOptions{}));
 }
 
-// The shipped example must stay the defaults, key for key (so it documents them truly).
-TEST(ShippedParams, OneClickExampleHoldsEveryKeyAtItsDefault) {
-  const std::string path = std::string(ARMEYE_SOURCE_DIR) + "/configs/oneclick_params.yaml";
-  const OneClickOptions o = ReadOneClickOptionsFile(path);
-  const auto want = OneClickOptionsToKeyValues(OneClickOptions{});
-  const auto got = OneClickOptionsToKeyValues(o);
+// A shipped parameters file read back (`got`) equals the defaults (`want`) key for key, and the
+// file spells out every key on a line of its own.
+void ExpectHoldsEveryKeyAtItsDefault(const std::string& path,
+                                     const std::vector<std::pair<std::string, double>>& got,
+                                     const std::vector<std::pair<std::string, double>>& want) {
   ASSERT_EQ(got.size(), want.size());
   for (std::size_t i = 0; i < want.size(); ++i) {
     EXPECT_EQ(got[i].first, want[i].first);
@@ -90,20 +89,18 @@ TEST(ShippedParams, OneClickExampleHoldsEveryKeyAtItsDefault) {
   for (const auto& [key, value] : want) EXPECT_THAT(all, HasSubstr("\n" + key + ": ")) << key;
 }
 
+// The shipped example must stay the defaults, key for key (so it documents them truly).
+TEST(ShippedParams, OneClickExampleHoldsEveryKeyAtItsDefault) {
+  const std::string path = std::string(ARMEYE_SOURCE_DIR) + "/configs/oneclick_params.yaml";
+  ExpectHoldsEveryKeyAtItsDefault(path, OneClickOptionsToKeyValues(ReadOneClickOptionsFile(path)),
+                                  OneClickOptionsToKeyValues(OneClickOptions{}));
+}
+
 // The chapter-3 example too: every key, at its default (a new parameter lands in both).
 TEST(ShippedParams, SegmentExampleHoldsEveryKeyAtItsDefault) {
   const std::string path = std::string(ARMEYE_SOURCE_DIR) + "/configs/segment_params.yaml";
-  const auto want = SegmentParamsToKeyValues(SegmentParams{});
-  const auto got = SegmentParamsToKeyValues(ReadSegmentParamsFile(path));
-  ASSERT_EQ(got.size(), want.size());
-  for (std::size_t i = 0; i < want.size(); ++i) {
-    EXPECT_EQ(got[i].first, want[i].first);
-    EXPECT_NEAR(got[i].second, want[i].second, 1e-12 * (1 + std::abs(want[i].second)))
-        << want[i].first;
-  }
-  std::ifstream in(path);
-  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  for (const auto& [key, value] : want) EXPECT_THAT(all, HasSubstr("\n" + key + ": ")) << key;
+  ExpectHoldsEveryKeyAtItsDefault(path, SegmentParamsToKeyValues(ReadSegmentParamsFile(path)),
+                                  SegmentParamsToKeyValues(SegmentParams{}));
 }
 
 TEST(ShippedParams, SegmentExampleIsReadable) {

@@ -99,6 +99,27 @@ double GridGraph8<Cap>::CutCost(const std::vector<std::uint8_t>& source_side) co
 }
 
 template <typename Cap>
+void GridMaxFlow<Cap>::SetTerminal(std::int32_t i, Cap tr) {
+  Node& nd = nodes_[static_cast<std::size_t>(i)];
+  nd = Node{tr, -1, 0, 0, kFree, 0};
+  if (tr != Cap(0)) {
+    nd.parent = kTerminal;
+    nd.sink = tr < Cap(0);
+    nd.dist = 1;
+    SetActive(i);
+  }
+}
+
+template <typename Cap>
+void GridMaxFlow<Cap>::ResetTrees() {
+  orphans_.clear();
+  orphan_head_ = 0;
+  queue_head_ = queue_tail_ = -1;
+  time_ = 0;
+  stats_ = {};
+}
+
+template <typename Cap>
 void GridMaxFlow<Cap>::SetActive(std::int32_t i) {
   Node& n = nodes_[static_cast<std::size_t>(i)];
   if (n.next >= 0) return;
@@ -141,12 +162,8 @@ void GridMaxFlow<Cap>::Init(const GridGraph8<Cap>& g) {
   const std::size_t n = static_cast<std::size_t>(wp_) * static_cast<std::size_t>(hp_);
   rc_.resize(n * 8);
   nodes_.resize(n);
-  orphans_.clear();
-  orphan_head_ = 0;
-  queue_head_ = queue_tail_ = -1;
-  time_ = 0;
+  ResetTrees();
   flow_ = 0;
-  stats_ = {};
   const Node free_node{Cap(0), -1, 0, 0, kFree, 0};
   // Padding: one ring of nodes with no capacity, never in a tree. Every entry is written once.
   auto clear_node = [&](std::size_t p) {
@@ -180,15 +197,7 @@ void GridMaxFlow<Cap>::Init(const GridGraph8<Cap>& g) {
       const Cap ct = g.sink_cap[i];
       bad |= BadCap(cs) || BadCap(ct);
       flow_ += static_cast<Flow>(std::min(cs, ct));
-      Node& nd = nodes_[static_cast<std::size_t>(p)];
-      nd = free_node;
-      nd.tr = cs - ct;
-      if (nd.tr != Cap(0)) {
-        nd.parent = kTerminal;
-        nd.sink = nd.tr < Cap(0);
-        nd.dist = 1;
-        SetActive(p);
-      }
+      SetTerminal(p, cs - ct);
     }
   }
   if (bad) {
@@ -468,29 +477,16 @@ typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Resolve(const GridGraph8<Cap>&
     throw std::invalid_argument(e);
   }
   // Fresh search trees over the updated residual graph.
-  orphans_.clear();
-  orphan_head_ = 0;
-  queue_head_ = queue_tail_ = -1;
-  time_ = 0;
-  stats_ = {};
-  const Node free_node{Cap(0), -1, 0, 0, kFree, 0};
+  ResetTrees();
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * w + x;
       const std::int32_t p = (y + 1) * wp_ + x + 1;
-      Node& nd = nodes_[static_cast<std::size_t>(p)];
-      const Cap tr = nd.tr;
+      const Cap tr = nodes_[static_cast<std::size_t>(p)].tr;
       const Cap a = std::max(tr, Cap(0)) + add_s[i];
       const Cap b = std::max(static_cast<Cap>(-tr), Cap(0)) + add_t[i];
       flow_ += static_cast<Flow>(std::min(a, b));
-      nd = free_node;
-      nd.tr = a - b;
-      if (nd.tr != Cap(0)) {
-        nd.parent = kTerminal;
-        nd.sink = nd.tr < Cap(0);
-        nd.dist = 1;
-        SetActive(p);
-      }
+      SetTerminal(p, a - b);
     }
   }
   prev_ = graph;

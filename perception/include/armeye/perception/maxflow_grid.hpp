@@ -106,6 +106,11 @@ class GridMaxFlow {
   void Init(const GridGraph8<Cap>& graph);
   Flow Run();  // grows, augments and adopts until no augmenting path is left
   void SetActive(std::int32_t i);
+  // Node i starts afresh with terminal residual tr: a non-zero one roots it in the source
+  // (tr > 0) or sink (tr < 0) tree and makes it active.
+  void SetTerminal(std::int32_t i, Cap tr);
+  // Empty search trees, orphan list and active queue (the flow is kept).
+  void ResetTrees();
   std::int32_t NextActive();
   void Augment(std::int32_t s_node, std::int32_t t_node, int k);
   void AdoptSource(std::int32_t i);
