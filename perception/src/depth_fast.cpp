@@ -389,6 +389,20 @@ Plan MakePlan(const PreparedScan& p, const std::vector<int>& views, double lo_m,
   return plan;
 }
 
+/// The local mean and standard deviation of an 8-bit image over window x window pixels (box
+/// filter, OpenCV's default border), and the image itself as CV_32F (any output may be null).
+void LocalMeanStd(const cv::Mat& gray, int window, cv::Mat* image_f, cv::Mat* mean, cv::Mat* sd) {
+  cv::Mat g, m, sq, s;
+  gray.convertTo(g, CV_32F);
+  const cv::Size win(window, window);
+  cv::boxFilter(g, m, CV_32F, win);
+  cv::boxFilter(g.mul(g), sq, CV_32F, win);
+  cv::sqrt(cv::max(sq - m.mul(m), 0.0f), s);
+  if (image_f) *image_f = g;
+  if (mean) *mean = m;
+  if (sd) *sd = s;
+}
+
 /// Inverse depth (CV_32F) and confidence on one level, the coarsest: sweep + SGM + WTA.
 void CoarseSweep(const PreparedScan& p, const Level& level, const std::vector<int>& views,
                  const Plan& plan, const DepthOptions& o, cv::Mat* rho, cv::Mat* conf,
@@ -412,13 +426,8 @@ void CoarseSweep(const PreparedScan& p, const Level& level, const std::vector<in
   *rho = index * plan.step + plan.rho_min;
   // Untextured pixels: census bits there are sensor noise and the aggregated winner is only a
   // guess propagated from elsewhere; confidence falls with the local contrast.
-  cv::Mat gf, mean, sq;
-  level.ref_gray.convertTo(gf, CV_32F);
-  const cv::Size win(2 * kCensusRadius + 1, 2 * kCensusRadius + 1);
-  cv::boxFilter(gf, mean, CV_32F, win);
-  cv::boxFilter(gf.mul(gf), sq, CV_32F, win);
-  cv::Mat var = cv::max(sq - mean.mul(mean), 0.0f), sd;
-  cv::sqrt(var, sd);
+  cv::Mat sd;
+  LocalMeanStd(level.ref_gray, 2 * kCensusRadius + 1, nullptr, nullptr, &sd);
   cv::Mat texture = cv::min(cv::max((sd - kFlatContrast) / kTexturedContrast, 0.0f), 1.0f);
   *conf = conf->mul(texture);
 }
@@ -462,11 +471,8 @@ void RefineLevel(const PreparedScan& p, const Level& level, const std::vector<in
 /// Intensity normalised by its local 5x5 mean and contrast: (I - mean) / (std + 2), so that
 /// gain and offset changes between frames (auto exposure) cancel.
 cv::Mat NormalizedIntensity(const cv::Mat& gray) {
-  cv::Mat g, mean, sq, sd;
-  gray.convertTo(g, CV_32F);
-  cv::boxFilter(g, mean, CV_32F, cv::Size(5, 5));
-  cv::boxFilter(g.mul(g), sq, CV_32F, cv::Size(5, 5));
-  cv::sqrt(cv::max(sq - mean.mul(mean), 0.0f), sd);
+  cv::Mat g, mean, sd;
+  LocalMeanStd(gray, 5, &g, &mean, &sd);
   return (g - mean) / (sd + 2.0f);
 }
 
@@ -628,12 +634,9 @@ void ResolveEdges(const SubpixelInputs& in, double h, int best_k, bool along_row
 int FillFlatRegionsFromPlanes(const cv::Mat& gray, double rho_lo, double rho_hi, cv::Mat* rho,
                               cv::Mat* conf, cv::Mat* valid_f) {
   const int W = gray.cols, H = gray.rows;
-  cv::Mat g, mean, sq, var;
-  gray.convertTo(g, CV_32F);
-  cv::boxFilter(g, mean, CV_32F, cv::Size(7, 7));
-  cv::boxFilter(g.mul(g), sq, CV_32F, cv::Size(7, 7));
-  var = sq - mean.mul(mean);
-  const cv::Mat flat = var < kFlatRegionContrast * kFlatRegionContrast;
+  cv::Mat sd;
+  LocalMeanStd(gray, 7, nullptr, nullptr, &sd);
+  const cv::Mat flat = sd < kFlatRegionContrast;
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(flat, labels, stats, centroids, 8, CV_32S);
   const cv::Mat band_ok = (~flat) & (*valid_f > 0.5f) & (*conf >= 0.3f) & (*rho > 0.0f);
