@@ -6,7 +6,8 @@
 //
 // Wall time (UseRealTime) with OpenCV's default threads (all cores). peak_rss_MB is the
 // process's peak resident size after the case (getrusage), so run the fast case first or alone
-// to read its memory: --benchmark_filter=depth_fast/17.
+// to read its memory: --benchmark_filter=depth_fast/17. minor_faults is the page faults per
+// reconstruction (compare with --default_allocator).
 #include <sys/resource.h>
 
 #include <filesystem>
@@ -47,16 +48,26 @@ double PeakRssMb() {
   return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
+long MinorFaults() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_minflt;
+}
+
 void Run(benchmark::State& state, const armeye::Scan& scan, armeye::DepthMethod method) {
   armeye::DepthOptions o;
   o.method = method;
   double valid = 0.0;
+  const long faults_before = MinorFaults();
   for (auto _ : state) {
     const armeye::DepthResult r = armeye::ReconstructDepth(scan, o);
     valid = r.valid_fraction;
     benchmark::DoNotOptimize(r.depth_m.data);
   }
   state.counters["valid_fraction"] = valid;
+  // Page faults per reconstruction: what the allocator set-up (core/heap.hpp) saves.
+  state.counters["minor_faults"] = benchmark::Counter(
+      static_cast<double>(MinorFaults() - faults_before), benchmark::Counter::kAvgIterations);
   state.counters["peak_rss_MB"] = PeakRssMb();
 }
 

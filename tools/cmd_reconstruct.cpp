@@ -23,6 +23,7 @@ struct ReconstructOptions {
   double min_depth_m = 0.0;
   double max_depth_m = 0.0;
   int max_views = DepthOptions{}.max_views;
+  double max_sweep_evaluations = DepthOptions{}.max_sweep_evaluations;
   double sgm_p1 = DepthOptions{}.sgm_p1;
   double sgm_p2 = DepthOptions{}.sgm_p2;
   double min_confidence = DepthOptions{}.min_confidence;
@@ -56,6 +57,9 @@ void SetupReconstruct(CLI::App& app, Run& run) {
   app.add_option("--min-depth", opt->min_depth_m, "Nearest depth searched, m (0 = automatic)");
   app.add_option("--max-depth", opt->max_depth_m, "Farthest depth searched, m (0 = automatic)");
   app.add_option("--max-views", opt->max_views, "fast: other views matched (0 = all)");
+  app.add_option("--max-sweep-evaluations", opt->max_sweep_evaluations,
+                 "fast: cost evaluations the first sweep may take (pixels x planes x views, "
+                 "default 64e6); more starts it on a finer pyramid level, slower");
   app.add_option("--sgm-p1", opt->sgm_p1, "fast: SGM penalty for one-plane steps (census bits)");
   app.add_option("--sgm-p2", opt->sgm_p2, "fast: SGM penalty for larger jumps (census bits)");
   app.add_option("--min-confidence", opt->min_confidence,
@@ -76,6 +80,7 @@ void SetupReconstruct(CLI::App& app, Run& run) {
     o.min_depth_m = opt->min_depth_m;
     o.max_depth_m = opt->max_depth_m;
     o.max_views = opt->max_views;
+    o.max_sweep_evaluations = opt->max_sweep_evaluations;
     o.sgm_p1 = opt->sgm_p1;
     o.sgm_p2 = opt->sgm_p2;
     o.min_confidence = opt->min_confidence;
