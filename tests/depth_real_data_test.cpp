@@ -86,6 +86,23 @@ TEST(DepthOnRealData, GivesRef010sUntexturedCabinetAndWallThePlaneOfTheirEdges) 
   EXPECT_GT(EvaluateDepth(unfilled.depth_m, scan.ref().gt_depth_m, unfilled.camera).abs_rel, 0.1);
 }
 
+TEST(DepthOnRealData, DropsRef030sBackWallAtTheEpipolesWhereNoViewResolvesItsDepth) {
+  // ref030 walks toward a wall 7-8 m away: the frames' epipoles lie on it, a 10 % change of its
+  // depth moves it by under half a pixel in every view, and what SGM carried there is 25-40 %
+  // too near (delta 0.908 with it kept).
+  if (!fs::exists(Data("holo-000-dev/scans/ref030"))) GTEST_SKIP() << "shared data not found";
+  const Scan scan = ReadScan(Data("holo-000-dev/scans/ref030"));
+  const DepthResult r = ReconstructDepth(scan);
+  const DepthMetrics m = EvaluateDepth(r.depth_m, scan.ref().gt_depth_m, r.camera);
+  EXPECT_LE(m.abs_rel, 0.08);
+  EXPECT_GE(m.delta_1_25, 0.93);
+  EXPECT_GE(m.completeness, 0.8);
+  DepthOptions off;
+  off.depth_resolution_fraction = 0.0;
+  const DepthResult all = ReconstructDepth(scan, off);
+  EXPECT_LT(EvaluateDepth(all.depth_m, scan.ref().gt_depth_m, all.camera).delta_1_25, 0.93);
+}
+
 TEST(DepthCli, ReconstructWritesEveryOutputAndEvalScoresIt) {
   if (!fs::exists(Data("middlebury2003-teddy"))) GTEST_SKIP() << "shared data not found";
   const fs::path dir = TempDir("cli");

@@ -28,6 +28,7 @@ struct ReconstructOptions {
   double sgm_p2 = DepthOptions{}.sgm_p2;
   double min_confidence = DepthOptions{}.min_confidence;
   bool no_plane_fill = false;
+  double depth_resolution_fraction = DepthOptions{}.depth_resolution_fraction;
   bool json = false;
 };
 
@@ -68,6 +69,10 @@ void SetupReconstruct(CLI::App& app, Run& run) {
   app.add_flag("--no-plane-fill", opt->no_plane_fill,
                "fast: leave untextured regions as matched instead of giving them the plane their "
                "edges agree on (confidence 0.2 in confidence.png)");
+  app.add_option("--depth-resolution", opt->depth_resolution_fraction,
+                 "fast: drop depths the views cannot resolve to this fraction (a change of depth "
+                 "by it moves the point by < 0.5 px in every view, e.g. near the epipole of a "
+                 "forward motion; default 0.1, 0 = keep all)");
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(
       "Writes depth.png (uint16 in the scan's depth_unit_m, 0 = none), confidence.png (8-bit, "
@@ -85,6 +90,7 @@ void SetupReconstruct(CLI::App& app, Run& run) {
     o.sgm_p2 = opt->sgm_p2;
     o.min_confidence = opt->min_confidence;
     o.fill_flat_planes = !opt->no_plane_fill;
+    o.depth_resolution_fraction = opt->depth_resolution_fraction;
     std::string why;
     if (!o.IsValid(&why)) throw std::runtime_error("reconstruct: " + why);
     DepthResult r;

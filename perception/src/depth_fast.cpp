@@ -27,6 +27,7 @@ constexpr int kMaxViews = 32;         // views fused per pixel
 constexpr float kNoViewCost = 24.0f;  // mean Hamming when no view sees the point (chance level)
 constexpr int kEdgeRadiusPx = 10;     // full-resolution reach of ResolveEdges
 constexpr float kEdgeMargin = 0.8f;  // ... whose candidates must cost at most this share of the own
+constexpr double kResolvablePixels = 0.5;  // image motion a depth change must cause (px)
 constexpr float kFlatContrast = 0.3f;      // 7x7 intensity std (8-bit) below which nothing matches
 constexpr float kTexturedContrast = 1.2f;  // ... above kFlatContrast + this, full confidence
 // FillFlatRegionsFromPlanes:
@@ -720,6 +721,52 @@ int FillFlatRegionsFromPlanes(const cv::Mat& gray, double rho_lo, double rho_hi,
 }
 
 /// A copy of the prepared scan with frame `j` as the reference (for the left-right check).
+/// The pixels whose depth the views resolve to the given fraction (CV_8U, 255 = resolved): a
+/// change of inverse depth by fraction * rho moves the point by at least kResolvablePixels in
+/// some view. For a reference ray x~ = (x_n, y_n, 1) at inverse depth rho, view j sees
+/// v = R x~ + rho t ((R, t) = reference -> view j), and the image motion per unit inverse depth
+/// is d p_j / d rho = (fx (t_x - t_z v_x / v_z), fy (t_y - t_z v_y / v_z)) / v_z, which vanishes
+/// at the epipoles. Pixels without depth (rho <= 0) are 0. Views are tried widest first.
+cv::Mat ResolvedDepthMask(const PreparedScan& p, const std::vector<int>& views,
+                          const cv::Mat& rho, double fraction) {
+  const PinholeCamera& cam = p.camera;
+  struct Motion {
+    Eigen::Matrix3d R;
+    Eigen::Vector3d t;
+  };
+  std::vector<Motion> motions;
+  for (int j : views) {
+    const Eigen::Isometry3d T = p.T_ref_frame[static_cast<std::size_t>(j)].inverse();
+    motions.push_back({T.linear(), T.translation()});
+  }
+  const double need = kResolvablePixels * kResolvablePixels;
+  cv::Mat out(rho.size(), CV_8U, cv::Scalar(0));
+  cv::parallel_for_(cv::Range(0, rho.rows), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const float* r = rho.ptr<float>(y);
+      std::uint8_t* o = out.ptr<std::uint8_t>(y);
+      const double yn = (y - cam.cy) / cam.fy;
+      for (int x = 0; x < rho.cols; ++x) {
+        if (!(r[x] > 0.0f)) continue;
+        const Eigen::Vector3d ray((x - cam.cx) / cam.fx, yn, 1.0);
+        const double step = fraction * r[x];  // the inverse-depth change to resolve
+        for (const Motion& m : motions) {
+          const Eigen::Vector3d v = m.R * ray + r[x] * m.t;
+          if (!(v.z() > 1e-9)) continue;  // behind view j: it cannot resolve this point
+          const double s = step / v.z();
+          const double gx = cam.fx * (m.t.x() - m.t.z() * v.x() / v.z()) * s;
+          const double gy = cam.fy * (m.t.y() - m.t.z() * v.y() / v.z()) * s;
+          if (gx * gx + gy * gy >= need) {
+            o[x] = 255;
+            break;
+          }
+        }
+      }
+    }
+  });
+  return out;
+}
+
 PreparedScan ReReferenced(const PreparedScan& p, int j) {
   PreparedScan q = p;
   q.reference = j;
@@ -892,6 +939,11 @@ void ReconstructFast(const PreparedScan& p, const DepthOptions& o, DepthResult* 
   }
   cv::Mat ok = (valid_f > 0.5f) & (conf >= static_cast<float>(std::min(o.min_confidence, 0.3))) &
                (rho > 0.0f);
+  if (o.depth_resolution_fraction > 0.0) {
+    // A depth change by the fraction f is a change of inverse depth by about f rho.
+    ok &= ResolvedDepthMask(p, views, rho, o.depth_resolution_fraction);
+    timer.Mark("resolution");
+  }
   out->depth_m = cv::Mat(rho.size(), CV_32F, std::numeric_limits<float>::quiet_NaN());
   cv::Mat depth = 1.0 / rho;
   depth.copyTo(out->depth_m, ok);

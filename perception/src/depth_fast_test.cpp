@@ -1,6 +1,7 @@
 // The default method on synthetic scans with exact depth.
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -224,6 +225,58 @@ TEST(FastDepth, HandlesGeneralSixDofMotion) {
   const Errors e = Compare(r.depth_m, s.ref().gt_depth_m, 8);
   EXPECT_GT(e.completeness, 0.9);
   EXPECT_LT(e.median_abs_m, 0.004);
+}
+
+TEST(FastDepth, ReportsNoDepthNearTheEpipoleOfAForwardMotionWhereNoViewCanResolveIt) {
+  // Frames 5 and 10 cm behind and ahead of the reference on its optical axis (with a slight
+  // sideways drift): the epipoles sit near the image centre. At 1 m a 10 % change of depth moves
+  // a point r px from them by about 0.1 m * 0.1 * r px / 1 m, under half a pixel within ~50 px.
+  std::vector<Eigen::Isometry3d> poses;
+  for (int i = 0; i < 5; ++i) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translate(Eigen::Vector3d(0.0005 * (i - 2), 0.0, 0.05 * (i - 2)));
+    poses.push_back(T);
+  }
+  const PinholeCamera cam = depth_testing::ThesisCamera(0.5);
+  const Scan s =
+      depth_testing::RenderScan({depth_testing::FrontoParallel(1.0, 0.006)}, cam, poses, 2);
+  DepthOptions all;
+  all.depth_resolution_fraction = 0.0;
+  const DepthResult kept = ReconstructDepth(s, all);
+  const DepthResult r = ReconstructDepth(s);
+  auto share_with_depth = [&](const DepthResult& d, double r_lo, double r_hi) {
+    int n = 0, with = 0;
+    for (int y = 0; y < cam.height; ++y)
+      for (int x = 0; x < cam.width; ++x) {
+        const double rad = std::hypot(x - cam.cx, y - cam.cy);
+        if (rad < r_lo || rad > r_hi) continue;
+        ++n;
+        with += std::isfinite(d.depth_m.at<float>(y, x)) ? 1 : 0;
+      }
+    return static_cast<double>(with) / std::max(n, 1);
+  };
+  // Without the rule the centre holds (unresolvable) estimates; with it, none.
+  EXPECT_GT(share_with_depth(kept, 0, 25), 0.5);
+  EXPECT_LT(share_with_depth(r, 0, 25), 0.02);
+  // Away from the epipole the depth is kept, and right.
+  EXPECT_GT(share_with_depth(r, 80, 120), 0.9);
+  cv::Mat outer = r.depth_m.clone();
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x)
+      if (std::hypot(x - cam.cx, y - cam.cy) < 80) outer.at<float>(y, x) = NAN;
+  EXPECT_LT(Compare(outer, s.ref().gt_depth_m, 8).median_abs_m, 0.01);
+}
+
+TEST(DepthOptions, RefusesADepthResolutionFractionOutsideZeroToOne) {
+  DepthOptions o;
+  o.depth_resolution_fraction = 1.0;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("depth_resolution_fraction"), std::string::npos);
+  o.depth_resolution_fraction = -0.1;
+  EXPECT_FALSE(o.IsValid(nullptr));
+  o.depth_resolution_fraction = 0.0;
+  EXPECT_TRUE(o.IsValid(nullptr));
 }
 
 }  // namespace

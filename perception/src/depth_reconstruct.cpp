@@ -52,6 +52,8 @@ bool DepthOptions::IsValid(std::string* error) const {
     why << "best_view_fraction must be in (0, 1], got " << best_view_fraction;
   else if (!(sgm_p1 >= 0.0 && sgm_p2 >= sgm_p1 && sgm_p2 <= 1000.0))
     why << "SGM penalties need 0 <= sgm_p1 <= sgm_p2 <= 1000, got " << sgm_p1 << " and " << sgm_p2;
+  else if (!(depth_resolution_fraction >= 0.0 && depth_resolution_fraction < 1.0))
+    why << "depth_resolution_fraction must be in [0, 1), got " << depth_resolution_fraction;
   else if (!(min_confidence >= 0.0 && min_confidence < 1.0))
     why << "min_confidence must be in [0, 1), got " << min_confidence;
   else if (max_hole_area_px < 0)

@@ -81,6 +81,11 @@ struct DepthOptions {
   /// half the edge band within 2 % of it), with confidence 0.2; regions whose edges disagree keep
   /// their estimate. Images whose flat surfaces carry visible sensor noise have no such region.
   bool fill_flat_planes = true;
+  /// Depth the views cannot resolve is no estimate: a pixel is kept only when changing its depth
+  /// by this fraction moves its image by at least half a pixel in at least one matched view.
+  /// Near the epipole of a forward motion (the HoloLens scans) or far away on a short baseline the
+  /// matching cost is flat in depth and the estimate is whatever smoothing carried there. 0 = off.
+  double depth_resolution_fraction = 0.1;
 
   // --- kThesis ---
   /// TV-L1 pyramid levels (OpenCV nscales); 0 = enough for the largest expected motion.
