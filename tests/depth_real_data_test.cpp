@@ -60,14 +60,22 @@ TEST(DepthOnRealData, MeetsTheMiddleburyBad1TargetOnCones) {
   EXPECT_LE(*m.bad_disparity, 0.15);
 }
 
-TEST(DepthOnRealData, MeetsTheHoloLensTargetsOnRef040) {
-  if (!fs::exists(Data("holo-000-dev/scans/ref040"))) GTEST_SKIP() << "shared data not found";
-  const Scan scan = ReadScan(Data("holo-000-dev/scans/ref040"));
-  const DepthResult r = ReconstructDepth(scan);
-  const DepthMetrics m = EvaluateDepth(r.depth_m, scan.ref().gt_depth_m, r.camera);
+/// The default method's (or `o`'s) metrics on a scan with ground-truth depth.
+DepthMetrics Reconstructed(const Scan& scan, const DepthOptions& o = {}) {
+  const DepthResult r = ReconstructDepth(scan, o);
+  return EvaluateDepth(r.depth_m, scan.ref().gt_depth_m, r.camera);
+}
+
+/// The HoloLens targets.
+void ExpectHoloLensTargets(const DepthMetrics& m) {
   EXPECT_LE(m.abs_rel, 0.08);
   EXPECT_GE(m.delta_1_25, 0.93);
   EXPECT_GE(m.completeness, 0.8);
+}
+
+TEST(DepthOnRealData, MeetsTheHoloLensTargetsOnRef040) {
+  if (!fs::exists(Data("holo-000-dev/scans/ref040"))) GTEST_SKIP() << "shared data not found";
+  ExpectHoloLensTargets(Reconstructed(ReadScan(Data("holo-000-dev/scans/ref040"))));
 }
 
 TEST(DepthOnRealData, GivesRef010sUntexturedCabinetAndWallThePlaneOfTheirEdges) {
@@ -75,15 +83,10 @@ TEST(DepthOnRealData, GivesRef010sUntexturedCabinetAndWallThePlaneOfTheirEdges) 
   // them 25-100 % too far (AbsRel 0.120); the plane their textured edges agree on fixes them.
   if (!fs::exists(Data("holo-000-dev/scans/ref010"))) GTEST_SKIP() << "shared data not found";
   const Scan scan = ReadScan(Data("holo-000-dev/scans/ref010"));
-  const DepthResult r = ReconstructDepth(scan);
-  const DepthMetrics m = EvaluateDepth(r.depth_m, scan.ref().gt_depth_m, r.camera);
-  EXPECT_LE(m.abs_rel, 0.08);
-  EXPECT_GE(m.delta_1_25, 0.93);
-  EXPECT_GE(m.completeness, 0.8);
+  ExpectHoloLensTargets(Reconstructed(scan));
   DepthOptions off;
   off.fill_flat_planes = false;
-  const DepthResult unfilled = ReconstructDepth(scan, off);
-  EXPECT_GT(EvaluateDepth(unfilled.depth_m, scan.ref().gt_depth_m, unfilled.camera).abs_rel, 0.1);
+  EXPECT_GT(Reconstructed(scan, off).abs_rel, 0.1);
 }
 
 TEST(DepthOnRealData, DropsRef030sBackWallAtTheEpipolesWhereNoViewResolvesItsDepth) {
@@ -92,15 +95,10 @@ TEST(DepthOnRealData, DropsRef030sBackWallAtTheEpipolesWhereNoViewResolvesItsDep
   // too near (delta 0.908 with it kept).
   if (!fs::exists(Data("holo-000-dev/scans/ref030"))) GTEST_SKIP() << "shared data not found";
   const Scan scan = ReadScan(Data("holo-000-dev/scans/ref030"));
-  const DepthResult r = ReconstructDepth(scan);
-  const DepthMetrics m = EvaluateDepth(r.depth_m, scan.ref().gt_depth_m, r.camera);
-  EXPECT_LE(m.abs_rel, 0.08);
-  EXPECT_GE(m.delta_1_25, 0.93);
-  EXPECT_GE(m.completeness, 0.8);
+  ExpectHoloLensTargets(Reconstructed(scan));
   DepthOptions off;
   off.depth_resolution_fraction = 0.0;
-  const DepthResult all = ReconstructDepth(scan, off);
-  EXPECT_LT(EvaluateDepth(all.depth_m, scan.ref().gt_depth_m, all.camera).delta_1_25, 0.93);
+  EXPECT_LT(Reconstructed(scan, off).delta_1_25, 0.93);
 }
 
 TEST(DepthCli, ReconstructWritesEveryOutputAndEvalScoresIt) {
