@@ -12,6 +12,7 @@
 //   object.
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <random>
 
 #include <Eigen/Dense>
@@ -26,13 +27,10 @@ namespace {
 constexpr int kObject = 0, kPlane = 1, kBackground = 2;
 constexpr float kHard = 1000.0f;
 
-struct Plane {
-  Eigen::Vector3d n = Eigen::Vector3d::UnitZ();  // unit normal, n . p + d = 0
-  double d = 0;
-  bool valid = false;
-};
+}  // namespace
 
-Plane FitPlaneRansac(const std::vector<Eigen::Vector3d>& pts, double thr, std::uint32_t seed) {
+Plane FitPlaneRansac(const std::vector<Eigen::Vector3d>& pts, double thr, std::uint32_t seed,
+                     const std::function<bool(const Plane&)>& accept) {
   Plane best;
   if (pts.size() < 3) return best;
   std::mt19937 rng(seed);
@@ -40,21 +38,22 @@ Plane FitPlaneRansac(const std::vector<Eigen::Vector3d>& pts, double thr, std::u
   std::size_t best_in = 0;
   for (int it = 0; it < 200; ++it) {
     const Eigen::Vector3d a = pts[pick(rng)], b = pts[pick(rng)], c = pts[pick(rng)];
-    Eigen::Vector3d n = (b - a).cross(c - a);
-    if (n.norm() < 1e-12) continue;
-    n.normalize();
-    const double d = -n.dot(a);
+    Plane h;
+    h.n = (b - a).cross(c - a);
+    if (h.n.norm() < 1e-12) continue;
+    h.n.normalize();
+    h.d = -h.n.dot(a);
+    h.valid = true;
+    if (accept && !accept(h)) continue;
     std::size_t in = 0;
-    for (std::size_t i = 0; i < pts.size(); i += 3) in += std::abs(n.dot(pts[i]) + d) < thr;
+    for (std::size_t i = 0; i < pts.size(); i += 3) in += std::abs(h.n.dot(pts[i]) + h.d) < thr;
     if (in > best_in) {
       best_in = in;
-      best.n = n;
-      best.d = d;
-      best.valid = true;
+      best = h;
     }
   }
   if (!best.valid) return best;
-  // Least-squares refinement on the inliers.
+  // Least-squares refinement on the inliers (kept only if it is still acceptable).
   Eigen::Vector3d m = Eigen::Vector3d::Zero();
   std::vector<Eigen::Vector3d> in;
   for (const auto& p : pts) {
@@ -66,12 +65,18 @@ Plane FitPlaneRansac(const std::vector<Eigen::Vector3d>& pts, double thr, std::u
   Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
   for (const auto& p : in) C += (p - m) * (p - m).transpose();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
-  best.n = es.eigenvectors().col(0);
-  best.d = -best.n.dot(m);
-  return best;
+  Plane refined;
+  refined.n = es.eigenvectors().col(0);
+  refined.d = -refined.n.dot(m);
+  refined.valid = true;
+  if (accept && !accept(refined)) {
+    // The least-squares normal may come out flipped: try the other orientation too.
+    refined.n = -refined.n;
+    refined.d = -refined.d;
+    if (!accept(refined)) return best;
+  }
+  return refined;
 }
-
-}  // namespace
 
 cv::Mat SegmentBk2010(const Window& w, const OneClickOptions& o,
                       std::vector<OneClickIteration>* history) {

@@ -2,6 +2,7 @@
 // single-point seeds (thesis 4.1) and the baselines' entry points. Internal to armeye_perception.
 #pragma once
 
+#include <functional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -26,6 +27,19 @@ struct Window {
   cv::Mat background_seed;  ///< CV_8U crop: 255 = the ring between the two spheres
   cv::Mat outside;          ///< CV_8U crop: 255 = beyond the outer sphere (never the object)
 };
+
+/// A plane n . p + d = 0 (unit n).
+struct Plane {
+  Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+  double d = 0;
+  bool valid = false;
+};
+
+/// RANSAC (200 hypotheses from three random points, inliers |n . p + d| < thr counted on every
+/// third point) and a least-squares refit on the inliers. `accept` (may be empty) rejects
+/// hypotheses (and the refit); valid = false when none was accepted.
+Plane FitPlaneRansac(const std::vector<Eigen::Vector3d>& pts, double thr, std::uint32_t seed,
+                     const std::function<bool(const Plane&)>& accept = {});
 
 /// Keeps the 8-connected components of `mask` (CV_8U) that contain a pixel of `anchor`.
 cv::Mat KeepAnchoredComponents(const cv::Mat& mask, const cv::Mat& anchor);

@@ -204,11 +204,88 @@ struct Ch4Scene {
   // so computed once); curvature -1 where unknown.
   int kde_bins = 32;
   std::vector<std::int32_t> bin_a, bin_t, bin_k;
+  oneclick_detail::Plane support;  // the supporting plane (valid = false: none), camera frame
 };
 
-// Hard background of the cut: the background ring and everything beyond the outer sphere.
-cv::Mat NeverObject(const oneclick_detail::Window& w) {
-  return w.background_seed | w.outside;
+// The supporting plane (beyond the thesis; the dominant-plane label of Bjorkman and Kragic 2010):
+// CV_8U window mask (255) of the points within support_inlier_m of the plane or below it, inside
+// the outer sphere and outside the object seed; empty when support_inlier_m = 0 or no plane was
+// accepted. The plane: RANSAC on the smoothed points inside the outer sphere outside the object
+// seed; accepted only if its normal is within support_max_tilt_deg of the base frame's +z, the
+// seed point lies more than support_inlier_m above it (so the clicked face never is the support)
+// and its band holds at least support_min_ring_share of the background ring's points. *plane (may be null) gets it, oriented with the seed on the positive side.
+cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
+                    oneclick_detail::Plane* plane_out) {
+  if (!(o.support_inlier_m > 0)) return cv::Mat();
+  const cv::Size ws = w.rect.size();
+  // Candidates: the smoothed points inside the outer sphere outside the object seed; the ring's
+  // points (the background known by the initialisation, thesis 4.1) apart, for the acceptance.
+  std::vector<Eigen::Vector3d> pts, ring_pts;
+  std::size_t candidates = 0;
+  for (int y = 0; y < ws.height; ++y) {
+    for (int x = 0; x < ws.width; ++x) {
+      candidates += !w.outside.at<std::uint8_t>(y, x) && !w.object_seed.at<std::uint8_t>(y, x);
+    }
+  }
+  const std::size_t stride = std::max<std::size_t>(1, candidates / 6000);
+  std::size_t k = 0;
+  for (int y = 0; y < ws.height; ++y) {
+    const cv::Vec3f* p = w.points_camera.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < ws.width; ++x) {
+      if (w.outside.at<std::uint8_t>(y, x) || w.object_seed.at<std::uint8_t>(y, x)) continue;
+      if ((k++ % stride) != 0 || !std::isfinite(p[x][2])) continue;
+      pts.emplace_back(p[x][0], p[x][1], p[x][2]);
+      if (w.background_seed.at<std::uint8_t>(y, x)) ring_pts.push_back(pts.back());
+    }
+  }
+  const Eigen::Vector3d up_camera =
+      w.input.T_base_camera.linear().transpose() * Eigen::Vector3d::UnitZ();
+  const double cos_tilt = std::cos(o.support_max_tilt_deg * M_PI / 180.0);
+  const Eigen::Vector3d seed = w.seed_camera_m;
+  const double band = o.support_inlier_m;
+  // The fit's inlier threshold is tighter than the band, so no plane between the support and a
+  // flat object's top holds both in its inliers.
+  const double fit = std::min(band, o.support_fit_m);
+  auto accept = [&](const oneclick_detail::Plane& h) {
+    const double hs = h.n.dot(seed) + h.d;  // the seed's signed height
+    const double sign = hs >= 0 ? 1.0 : -1.0;
+    if (!(std::abs(hs) > band && sign * h.n.dot(up_camera) >= cos_tilt)) return false;
+    // The support reaches beyond the object: a plane holding too little of the ring is one of
+    // the object's faces (or a plane through it), not what it stands on.
+    std::size_t in_ring = 0;
+    for (const Eigen::Vector3d& p : ring_pts) in_ring += std::abs(h.n.dot(p) + h.d) < fit;
+    return static_cast<double>(in_ring) >=
+           o.support_min_ring_share * static_cast<double>(ring_pts.size());
+  };
+  oneclick_detail::Plane plane = oneclick_detail::FitPlaneRansac(pts, fit, 7331u, accept);
+  if (!plane.valid) return cv::Mat();
+  if (plane.n.dot(seed) + plane.d < 0) {
+    plane.n = -plane.n;
+    plane.d = -plane.d;
+  }
+  if (plane_out) *plane_out = plane;
+  cv::Mat support(ws, CV_8U, cv::Scalar(0));
+  for (int y = 0; y < ws.height; ++y) {
+    const cv::Vec3f* p = w.points_camera.ptr<cv::Vec3f>(y);
+    std::uint8_t* m = support.ptr<std::uint8_t>(y);
+    for (int x = 0; x < ws.width; ++x) {
+      if (w.outside.at<std::uint8_t>(y, x) || w.object_seed.at<std::uint8_t>(y, x) ||
+          !std::isfinite(p[x][2])) {
+        continue;
+      }
+      const double h = plane.n.dot(Eigen::Vector3d(p[x][0], p[x][1], p[x][2])) + plane.d;
+      if (h < band) m[x] = 255;
+    }
+  }
+  return support;
+}
+
+// Hard background of the cut: the background ring, everything beyond the outer sphere and the
+// supporting plane's band (`support`, may be empty).
+cv::Mat NeverObject(const oneclick_detail::Window& w, const cv::Mat& support) {
+  cv::Mat never = w.background_seed | w.outside;
+  if (!support.empty()) never |= support;
+  return never;
 }
 
 cv::Rect ActiveBox(const cv::Mat& never) {
@@ -407,6 +484,16 @@ Ch4Models BuildUnaries(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
   tbg.Finish(bw);
   ko.Finish(2 * bw);
   kbg.Finish(2 * bw);
+  if (o.ellipsoid_support_feet && s.support.valid) {
+    // An object standing on the support reaches down to it: the region's feet on the plane join
+    // the fit, so a region seeded on the top of an object gets an ellipsoid over its full height.
+    const std::size_t n_region = obj_pts.size();
+    obj_pts.reserve(2 * n_region);
+    for (std::size_t i = 0; i < n_region; ++i) {
+      const Eigen::Vector3d p = obj_pts[i];
+      obj_pts.push_back(p - (s.support.n.dot(p) + s.support.d) * s.support.n);
+    }
+  }
   if (obj_pts.size() > 3000) {  // the fit needs a few thousand points at most
     std::vector<Eigen::Vector3d> sub;
     const std::size_t st = obj_pts.size() / 3000 + 1;
@@ -648,7 +735,14 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   auto t0 = Clock::now();
   Ch4Scene s;
   s.w = &w;
-  const cv::Mat never = NeverObject(w);
+  oneclick_detail::Plane support_plane;
+  const cv::Mat support = SupportMask(w, o, &support_plane);
+  const cv::Mat never = NeverObject(w, support);
+  if (o.support_inlier_m > 0) {
+    r.timings_s.emplace_back("support_plane", Since(t0));
+    t0 = Clock::now();
+  }
+  s.support = support_plane;
   s.active = ActiveBox(never);
   {
     // Normals where an edge can be cut (the free pixels and their neighbours) and a few pixels
@@ -669,7 +763,10 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   PrecomputeEdges(&s, never);
   r.timings_s.emplace_back("edge_features", Since(t0));
   cv::Mat obj = w.object_seed.clone();
-  cv::Mat bg = w.background_seed.clone();
+  // The background known before any cut: the ring and the supporting plane's band.
+  cv::Mat known_bg = w.background_seed.clone();
+  if (!support.empty()) known_bg |= support;
+  cv::Mat bg = known_bg.clone();
   cv::Mat hard_object;  // set once a collapse was recovered
   const cv::Mat& bg_far = never;
   GridMaxFlow<float> solver;
@@ -783,8 +880,12 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     }
     r.history.push_back(h);
     obj = mask;
-    bg = 255 - mask;
-    bg.setTo(0, w.outside);
+    if (o.background_known_only) {
+      bg = known_bg;
+    } else {
+      bg = 255 - mask;
+      bg.setTo(0, w.outside);
+    }
     if (!changing) {
       r.outcome = OneClickOutcome::kConverged;
       break;
@@ -943,6 +1044,12 @@ bool OneClickOptions::IsValid(std::string* error) const {
     return fail("ellipsoid_weight, ellipsoid_min_sigma_fraction >= 0, max_feature_llr > 0");
   }
   if (background_window_px < 0) return fail("background_window_px must be >= 0");
+  if (!(support_inlier_m >= 0) || !(support_max_tilt_deg >= 0 && support_max_tilt_deg <= 90) ||
+      !(support_min_ring_share >= 0 && support_min_ring_share <= 1) || !(support_fit_m > 0)) {
+    return fail(
+        "support_inlier_m must be >= 0, support_max_tilt_deg in [0, 90], support_min_ring_share "
+        "in [0, 1], support_fit_m > 0");
+  }
   if (dml_max_triplets < 10) return fail("dml_max_triplets must be >= 10");
   if (!(dml_background_share >= 0 && dml_background_share <= 0.9)) {
     return fail("dml_background_share must be in [0, 0.9]");
@@ -999,6 +1106,12 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"ellipsoid_min_sigma_fraction", &o.ellipsoid_min_sigma_fraction, nullptr, nullptr},
       {"max_feature_llr", &o.max_feature_llr, nullptr, nullptr},
       {"background_window_px", nullptr, &o.background_window_px, nullptr},
+      {"support_inlier_m", &o.support_inlier_m, nullptr, nullptr},
+      {"support_max_tilt_deg", &o.support_max_tilt_deg, nullptr, nullptr},
+      {"support_min_ring_share", &o.support_min_ring_share, nullptr, nullptr},
+      {"support_fit_m", &o.support_fit_m, nullptr, nullptr},
+      {"background_known_only", nullptr, &o.background_known_only, nullptr},
+      {"ellipsoid_support_feet", nullptr, &o.ellipsoid_support_feet, nullptr},
       {"dml_mu", &o.dml.mu, nullptr, nullptr},
       {"dml_eta", &o.dml.eta, nullptr, nullptr},
       {"dml_iterations", nullptr, &o.dml.iterations, nullptr},

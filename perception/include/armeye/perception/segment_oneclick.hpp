@@ -101,6 +101,26 @@ struct OneClickOptions {
   /// Each feature's |log-likelihood ratio| is clamped to this (robust tails).
   double max_feature_llr = 10.0;
   int background_window_px = 60;  ///< background models from the background region this close
+  // --- supporting plane (beyond the thesis; Bjorkman-Kragic model it as a label) ---
+  /// Points within this distance of the supporting plane, or below it, are never the object and
+  /// are background samples of the models from the first iteration on (0 = no plane). The plane:
+  /// RANSAC on the points inside the outer sphere (outside the object seed), with its normal
+  /// within support_max_tilt_deg of the base frame's +z and the seed point more than this above it
+  /// ...
+  double support_inlier_m = 0.0;
+  double support_max_tilt_deg = 45.0;
+  /// ... and only if its band holds this share of the background ring's points (the support
+  /// reaches beyond the object; a plane through the object's own face does not).
+  double support_min_ring_share = 0.2;
+  /// RANSAC inlier threshold of the plane fit (and of the ring share), at most the band.
+  double support_fit_m = 0.0025;
+  /// 1: the background models learn only from the background known before the cut (the ring and
+  /// the supporting plane's band) in every iteration; 0: from the pixels the last cut labelled
+  /// background (the thesis' loop), which holds the parts of the object the first cut missed.
+  int background_known_only = 0;
+  /// 1: the ellipsoid is fitted to the region's points and their feet on the supporting plane
+  /// (an object standing on it reaches down to it); 0: to the region's points (thesis 4.3).
+  int ellipsoid_support_feet = 0;
   // --- distance metric learning, 4.4 ---
   DmlOptions dml;
   int dml_max_triplets = 2000;
