@@ -43,11 +43,10 @@ ellipsoid_min_sigma_fraction: 1
 max_feature_llr: 10
 background_window_px: 60
 # supporting plane (beyond the thesis; the dominant plane of bk2010): band (0 = off), max tilt
-support_inlier_m: 0
+support_inlier_m: 0.004
 support_max_tilt_deg: 45
 support_min_ring_share: 0.2
 support_fit_m: 0.0025
-background_known_only: 0
 ellipsoid_support_feet: 0
 # distance metric learning (4.4, eqs. 4.12-4.17)
 dml_mu: 100

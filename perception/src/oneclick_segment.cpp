@@ -743,6 +743,11 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     t0 = Clock::now();
   }
   s.support = support_plane;
+  if (support_plane.valid) {
+    // To the base frame: n_b = R n_c, d_b = d_c - n_b . t.
+    const Eigen::Vector3d nb = w.input.T_base_camera.linear() * support_plane.n;
+    r.support_plane_base << nb, support_plane.d - nb.dot(w.input.T_base_camera.translation());
+  }
   s.active = ActiveBox(never);
   {
     // Normals where an edge can be cut (the free pixels and their neighbours) and a few pixels
@@ -763,10 +768,9 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   PrecomputeEdges(&s, never);
   r.timings_s.emplace_back("edge_features", Since(t0));
   cv::Mat obj = w.object_seed.clone();
-  // The background known before any cut: the ring and the supporting plane's band.
-  cv::Mat known_bg = w.background_seed.clone();
-  if (!support.empty()) known_bg |= support;
-  cv::Mat bg = known_bg.clone();
+  // The first background models: the ring and the supporting plane's band (known before any cut).
+  cv::Mat bg = w.background_seed.clone();
+  if (!support.empty()) bg |= support;
   cv::Mat hard_object;  // set once a collapse was recovered
   const cv::Mat& bg_far = never;
   GridMaxFlow<float> solver;
@@ -880,12 +884,8 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     }
     r.history.push_back(h);
     obj = mask;
-    if (o.background_known_only) {
-      bg = known_bg;
-    } else {
-      bg = 255 - mask;
-      bg.setTo(0, w.outside);
-    }
+    bg = 255 - mask;
+    bg.setTo(0, w.outside);
     if (!changing) {
       r.outcome = OneClickOutcome::kConverged;
       break;
@@ -1110,7 +1110,6 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"support_max_tilt_deg", &o.support_max_tilt_deg, nullptr, nullptr},
       {"support_min_ring_share", &o.support_min_ring_share, nullptr, nullptr},
       {"support_fit_m", &o.support_fit_m, nullptr, nullptr},
-      {"background_known_only", nullptr, &o.background_known_only, nullptr},
       {"ellipsoid_support_feet", nullptr, &o.ellipsoid_support_feet, nullptr},
       {"dml_mu", &o.dml.mu, nullptr, nullptr},
       {"dml_eta", &o.dml.eta, nullptr, nullptr},
@@ -1208,6 +1207,9 @@ OneClickResult SegmentAtPixel(const SegmentInput& in, int u, int v, const OneCli
   if (r.seed_depth_px != r.seed_px) {
     r.message += "; no depth under the click, seeded at the nearest pixel with depth (" +
                  std::to_string(r.seed_depth_px.x) + ", " + std::to_string(r.seed_depth_px.y) + ")";
+  }
+  if (r.support_plane_base.head<3>().squaredNorm() > 0) {
+    r.message += "; the supporting plane kept out";
   }
   if (r.collapse_detected) r.message += "; the region collapsed and was re-cut with a hard seed";
   if (r.growth_detected) r.message += "; non-converging growth, rolled back";

@@ -6,6 +6,7 @@
 #include <random>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -186,6 +187,72 @@ TEST(SegmentAtPixel, TakesTheDepthConfidenceIntoItsWindowAndRejectsAWrongOne) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("confidence"), std::string::npos);
   }
+}
+
+// The test camera's pose with the base frame's z up: the table (0.8 m below the camera) at base
+// z = 0.
+Eigen::Isometry3d CameraLookingDown() {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(0, 0, 0.8);
+  return T;
+}
+
+// Paints `r` with the table's own pattern at depth z_m (an object that looks like its support).
+void PaintLikeTheTable(Scene* s, const cv::Rect& r, float z_m) {
+  s->in.depth_m(r).setTo(z_m);
+  for (int y = r.y; y < r.br().y; ++y) {
+    for (int x = r.x; x < r.br().x; ++x) {
+      const float g = 120 + 25 * std::sin(x * 0.15f + 3 * std::sin(y * 0.05f));
+      s->in.image.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(g * 0.6f),
+                                                   cv::saturate_cast<uchar>(g * 0.8f),
+                                                   cv::saturate_cast<uchar>(g));
+    }
+  }
+}
+
+TEST(SegmentAtPixel, KeepsTheSupportingPlaneOutOfAnObjectThatLooksLikeIt) {
+  Scene s = TableWithBox(false, 4);
+  s.in.T_base_camera = CameraLookingDown();
+  // A 6 x 6 x 5 cm box painted like the table: only the 5 cm step tells them apart (the
+  // scene's red box is made table again first).
+  const cv::Rect box(108, 73, 24, 24);
+  PaintLikeTheTable(&s, cv::Rect(90, 60, 60, 50), 0.8f);
+  PaintLikeTheTable(&s, box, 0.75f);
+  s.truth.setTo(0);
+  s.truth(box).setTo(255);
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  ASSERT_EQ(o.support_inlier_m, 0.004);  // the default
+  o.ellipsoid_support_feet = 1;
+  const OneClickResult r = SegmentAtPixel(s.in, 120, 85, o);
+  EXPECT_GT(F1(s.truth, r.mask), 0.9);
+  EXPECT_EQ(cv::countNonZero(r.mask & (s.in.depth_m > 0.79f)), 0);  // no table pixel
+  // The table, base z = 0, normal up, reported in the result and the message.
+  EXPECT_NEAR(r.support_plane_base[2], 1.0, 1e-3);
+  EXPECT_NEAR(r.support_plane_base[3], 0.0, 2e-3);
+  EXPECT_NE(r.message.find("supporting plane"), std::string::npos);
+  // Only the top is seen from above; its feet on the table give the ellipsoid the box's height.
+  ASSERT_TRUE(r.ellipsoid.valid);
+  EXPECT_GT(r.ellipsoid.center_m.z(), 0.76);
+  EXPECT_LT(r.ellipsoid.center_m.z(), 0.79);
+  // support_inlier_m = 0: the thesis' method, no plane.
+  o.support_inlier_m = 0;
+  EXPECT_EQ(SegmentAtPixel(s.in, 120, 85, o).support_plane_base.squaredNorm(), 0.0);
+}
+
+TEST(SegmentAtPixel, NeverTakesTheClickedSurfaceOrAPlaneAboveTheSeedForTheSupport) {
+  Scene s = TableWithBox(false, 5);
+  s.in.T_base_camera = CameraLookingDown();
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  o.support_inlier_m = 0.004;
+  // A click on the table: the table holds the seed and the box top is above it.
+  const OneClickResult table = SegmentAtPixel(s.in, 30, 150, o);
+  EXPECT_EQ(table.support_plane_base.squaredNorm(), 0.0);
+  // Base z pointing down (the identity pose here): no plane has the seed above it.
+  s.in.T_base_camera = Eigen::Isometry3d::Identity();
+  EXPECT_EQ(SegmentAtPixel(s.in, 120, 85, o).support_plane_base.squaredNorm(), 0.0);
 }
 
 TEST(BinnedKde, SmoothsEveryDimensionWithTheGaussianKernel) {

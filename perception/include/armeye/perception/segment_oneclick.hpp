@@ -103,23 +103,24 @@ struct OneClickOptions {
   int background_window_px = 60;  ///< background models from the background region this close
   // --- supporting plane (beyond the thesis; Bjorkman-Kragic model it as a label) ---
   /// Points within this distance of the supporting plane, or below it, are never the object and
-  /// are background samples of the models from the first iteration on (0 = no plane). The plane:
-  /// RANSAC on the points inside the outer sphere (outside the object seed), with its normal
-  /// within support_max_tilt_deg of the base frame's +z and the seed point more than this above it
-  /// ...
-  double support_inlier_m = 0.0;
+  /// are background samples of the first iteration's models (0 = no plane, the thesis' method).
+  /// 4 mm chosen on the suite's training split (3-5 mm within 0.001 F1, docs/seg.md). The plane:
+  /// RANSAC on the points inside the outer sphere outside the object seed, accepted only with
+  /// its normal within support_max_tilt_deg of the base frame's +z, the seed point more than
+  /// support_inlier_m above it (the clicked face is never the support) and at least
+  /// support_min_ring_share of the background ring's points within support_fit_m of it (the
+  /// support reaches beyond the object; a plane through one of its faces does not).
+  double support_inlier_m = 0.004;
   double support_max_tilt_deg = 45.0;
-  /// ... and only if its band holds this share of the background ring's points (the support
-  /// reaches beyond the object; a plane through the object's own face does not).
   double support_min_ring_share = 0.2;
-  /// RANSAC inlier threshold of the plane fit (and of the ring share), at most the band.
+  /// RANSAC inlier threshold (at most support_inlier_m): tighter than the band, so no plane
+  /// between the support and the top of a flat object (a 1 cm saucer) holds both.
   double support_fit_m = 0.0025;
-  /// 1: the background models learn only from the background known before the cut (the ring and
-  /// the supporting plane's band) in every iteration; 0: from the pixels the last cut labelled
-  /// background (the thesis' loop), which holds the parts of the object the first cut missed.
-  int background_known_only = 0;
-  /// 1: the ellipsoid is fitted to the region's points and their feet on the supporting plane
-  /// (an object standing on it reaches down to it); 0: to the region's points (thesis 4.3).
+  /// 1: the ellipsoid (4.3) is fitted to the region's points and their feet on the supporting
+  /// plane (an object standing on it reaches down to it), so a region seeded on an object's top
+  /// gets a model over its full height; 0: to the region's points alone (the thesis). Off: it
+  /// mends the regions stuck on a top face but takes in the object below a stacked one (train
+  /// half +0.019 F1, test half -0.021, docs/seg.md).
   int ellipsoid_support_feet = 0;
   // --- distance metric learning, 4.4 ---
   DmlOptions dml;
@@ -207,6 +208,9 @@ struct OneClickResult {
   std::array<Eigen::Matrix4d, 3> metrics{};
   Eigen::Vector4d rho_scale = Eigen::Vector4d::Ones();
   Ellipsoid ellipsoid;  ///< last accepted ellipsoid (camera frame), valid = false if none
+  /// The supporting plane ch4 kept out of the object (support_inlier_m > 0): n . p + d = 0 in
+  /// the base frame with the seed on the positive side, as (n, d); zero when none was accepted.
+  Eigen::Vector4d support_plane_base = Eigen::Vector4d::Zero();
   /// CV_32F window: -ln P(d | object) + ln P(d | background) of the last iteration's unaries
   /// (negative = object likelier; eq. 4.3 with the sign reversed). Chapter 4 only, else empty.
   cv::Mat unary_llr;
