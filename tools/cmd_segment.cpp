@@ -214,9 +214,10 @@ nlohmann::json OneClickJson(const OneClickResult& r) {
                       {"center_camera_m", {e.center_m.x(), e.center_m.y(), e.center_m.z()}},
                       {"radii_m", {e.radii_m.x(), e.radii_m.y(), e.radii_m.z()}}};
     const Eigen::Vector4d& sp = r.support_plane_base;
-    j["support_plane_base"] = sp.head<3>().squaredNorm() > 0
-                                  ? nlohmann::json{{"normal", {sp[0], sp[1], sp[2]}}, {"d_m", sp[3]}}
-                                  : nlohmann::json(nullptr);
+    j["support_plane_base"] =
+        sp.head<3>().squaredNorm() > 0
+            ? nlohmann::json{{"normal", {sp[0], sp[1], sp[2]}}, {"d_m", sp[3]}}
+            : nlohmann::json(nullptr);
   }
   return j;
 }

@@ -213,7 +213,8 @@ struct Ch4Scene {
 // accepted. The plane: RANSAC on the smoothed points inside the outer sphere outside the object
 // seed; accepted only if its normal is within support_max_tilt_deg of the base frame's +z, the
 // seed point lies more than support_inlier_m above it (so the clicked face never is the support)
-// and its band holds at least support_min_ring_share of the background ring's points. *plane (may be null) gets it, oriented with the seed on the positive side.
+// and at least support_min_ring_share of the background ring's points lie within support_fit_m of
+// it. *plane_out (may be null) gets it, oriented with the seed on the positive side.
 cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
                     oneclick_detail::Plane* plane_out) {
   if (!(o.support_inlier_m > 0)) return cv::Mat();

@@ -204,9 +204,9 @@ void PaintLikeTheTable(Scene* s, const cv::Rect& r, float z_m) {
   for (int y = r.y; y < r.br().y; ++y) {
     for (int x = r.x; x < r.br().x; ++x) {
       const float g = 120 + 25 * std::sin(x * 0.15f + 3 * std::sin(y * 0.05f));
-      s->in.image.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(g * 0.6f),
-                                                   cv::saturate_cast<uchar>(g * 0.8f),
-                                                   cv::saturate_cast<uchar>(g));
+      s->in.image.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(cv::saturate_cast<uchar>(g * 0.6f), cv::saturate_cast<uchar>(g * 0.8f),
+                    cv::saturate_cast<uchar>(g));
     }
   }
 }
