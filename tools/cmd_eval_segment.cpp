@@ -37,6 +37,7 @@ struct EvalSegmentOptions {
   std::string params;
   SegmentOverrides overrides;
   std::string depth_cache;
+  std::string save_labels;  ///< suite mode: <scan>.labels.png and <scan>.seeds.png written here
   bool grabcut = false;
   bool json = false;
 };
@@ -195,6 +196,7 @@ std::vector<fs::path> SuiteScans(const std::string& dir, const std::string& spli
 int RunSuite(const EvalSegmentOptions& opt) {
   const SegmentParams params = ReadSegmentParams(opt.params, opt.overrides);
   if (!opt.depth_cache.empty()) fs::create_directories(opt.depth_cache);
+  if (!opt.save_labels.empty()) fs::create_directories(opt.save_labels);
   MethodStats ours, grab;
   nlohmann::json per_scan = nlohmann::json::array();
   for (const fs::path& dir : SuiteScans(opt.suite, opt.split)) {
@@ -236,6 +238,11 @@ int RunSuite(const EvalSegmentOptions& opt) {
     }
     const SegmentResult r = Segment(in, params);
     const SegmentationScore s = EvaluateSegmentation(scan.gt.labels, r.labels);
+    if (!opt.save_labels.empty()) {
+      const fs::path base = fs::path(opt.save_labels) / dir.filename();
+      WriteImage(base.string() + ".labels.png", r.labels);
+      WriteImage(base.string() + ".seeds.png", r.seeds.seeds);
+    }
     ours.Add(s);
     ours.seconds.Add(r.total_seconds);
     nlohmann::json row = {{"scan", dir.filename().string()},
@@ -328,6 +335,9 @@ void SetupEvalSegment(CLI::App& app, Run& run) {
                  "Suite mode, --depth reconstruct: folder of reconstructed depth and confidence "
                  "(<scan>.f32, <scan>.conf.f32), written when missing, read when present (delete "
                  "it when the depth code changes)");
+  app.add_option("--save-labels", opt->save_labels,
+                 "Suite mode: folder for each scan's <scan>.labels.png and <scan>.seeds.png "
+                 "(uint16, as `armeye segment` writes them; seeds: 65535 = background)");
   app.add_flag("--grabcut", opt->grabcut, "Suite mode: also run OpenCV grabCut from our seeds");
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(

@@ -69,6 +69,35 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
   };
 }
 
+// Holes of an object's cut (4-connected components of non-object pixels inside the roi) whose
+// every pixel is a free (hard 0) candidate above the support plane: appearance alone carved them
+// (a face coloured like the table), geometry says they stand on the object; they join it. Holes
+// showing the table (a handle's opening) or holding another seed stay.
+void FillCandidateHoles(const cv::Mat& candidates_roi, const cv::Mat& hard, cv::Mat* mask) {
+  cv::Mat cc;
+  const int nc = cv::connectedComponents(*mask == 0, cc, 4, CV_32S);
+  std::vector<std::uint8_t> keep_out(static_cast<std::size_t>(nc), 0);
+  const int w = mask->cols, h = mask->rows;
+  for (int y = 0; y < h; ++y) {
+    const int* c = cc.ptr<int>(y);
+    const std::uint8_t* cand = candidates_roi.ptr<std::uint8_t>(y);
+    const std::uint8_t* hd = hard.ptr<std::uint8_t>(y);
+    for (int x = 0; x < w; ++x) {
+      if (!c[x]) continue;
+      if (!cand[x] || hd[x] != 0 || x == 0 || y == 0 || x == w - 1 || y == h - 1) {
+        keep_out[static_cast<std::size_t>(c[x])] = 1;
+      }
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    const int* c = cc.ptr<int>(y);
+    std::uint8_t* m = mask->ptr<std::uint8_t>(y);
+    for (int x = 0; x < w; ++x) {
+      if (c[x] && !keep_out[static_cast<std::size_t>(c[x])]) m[x] = 255;
+    }
+  }
+}
+
 }  // namespace
 
 bool SegmentParams::IsValid(std::string* error) const {
@@ -325,6 +354,7 @@ SegmentResult Segment(const SegmentInput& input, const SegmentParams& params) {
         }
       }
     }
+    if (!prep.seeds.candidates.empty()) FillCandidateHoles(prep.seeds.candidates(p.roi), p.hard, &mask);
     // Overlaps between objects: the pixel goes to the object whose models explain it best.
     for (int y = 0; y < mask.rows; ++y) {
       for (int x = 0; x < mask.cols; ++x) {

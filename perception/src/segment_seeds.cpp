@@ -386,6 +386,51 @@ void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, d
   r->objects = next;
 }
 
+// Holes of the split: a 4-connected component of unlabelled pixels (labels == 0) that lies inside
+// the image, consists of candidates only (above the support) and borders exactly one region is
+// cut out by boundary specks inside that region (depth noise on untextured or strongly textured
+// faces), not by an edge that separates anything: it joins the region. Holes reaching the table
+// (a mug handle's opening) or bordering two regions stay.
+void FillEnclosedHoles(const cv::Mat& candidates, cv::Mat* labels) {
+  cv::Mat cc;
+  const int nc = cv::connectedComponents(*labels == 0, cc, 4, CV_32S);
+  constexpr int kNone = 0, kMany = -1;
+  std::vector<int> owner(static_cast<std::size_t>(nc), kNone);
+  std::vector<std::uint8_t> bad(static_cast<std::size_t>(nc), 0);
+  const int w = labels->cols, h = labels->rows;
+  for (int y = 0; y < h; ++y) {
+    const int* c = cc.ptr<int>(y);
+    const std::uint8_t* cand = candidates.ptr<std::uint8_t>(y);
+    for (int x = 0; x < w; ++x) {
+      const int k = c[x];
+      if (!k) continue;
+      const auto i = static_cast<std::size_t>(k);
+      if (!cand[x] || x == 0 || y == 0 || x == w - 1 || y == h - 1) {
+        bad[i] = 1;
+        continue;
+      }
+      const int nb[4] = {labels->at<int>(y, x - 1), labels->at<int>(y, x + 1),
+                         labels->at<int>(y - 1, x), labels->at<int>(y + 1, x)};
+      for (const int l : nb) {
+        if (!l) continue;
+        if (owner[i] == kNone) {
+          owner[i] = l;
+        } else if (owner[i] != l) {
+          owner[i] = kMany;
+        }
+      }
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    const int* c = cc.ptr<int>(y);
+    int* l = labels->ptr<int>(y);
+    for (int x = 0; x < w; ++x) {
+      const auto i = static_cast<std::size_t>(c[x]);
+      if (c[x] && !bad[i] && owner[i] > 0) l[x] = owner[i];
+    }
+  }
+}
+
 // Regions of `labels` (CV_32S 1..n-1) whose mean confidence is below `min_mean` are cleared (0):
 // they become neither seed nor background. A non-finite confidence counts as 0.
 void DropUnconfidentRegions(const cv::Mat& confidence, int n, double min_mean, cv::Mat* labels) {
@@ -569,6 +614,7 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
   }
   int n = 0;
   cv::Mat labels = SplitAtNecks(inside, params, &n);
+  FillEnclosedHoles(candidates, &labels);
   if (!confidence.empty() && params.seed_min_confidence > 0 && n > 1) {
     DropUnconfidentRegions(confidence, n, params.seed_min_confidence, &labels);
   }
