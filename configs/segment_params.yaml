@@ -49,3 +49,5 @@ plane_neck_ratio: 2
 plane_neck_min_core_px: 300
 plane_merge_max_edge_fraction: 0.35
 plane_merge_gap_px: 6
+plane_merge_rim_max_edge_fraction: 0.6
+plane_merge_rim_min_curvature: 0.001

@@ -324,12 +324,17 @@ cv::Mat SplitAtNecks(const cv::Mat& inside, const SegmentParams& params, int* n)
 }
 
 // Seeds that are parts of one object (a mug's inside and outside, a can's top and side, split
-// at a convex rim) are merged: for two seeds, the zone within `gap_px` of both is examined; when
-// fewer than `max_fraction` of its pixels are a depth edge (relative gradient above the seeds'
-// threshold) or a concave crease (negative curvature beyond the seeds' threshold), nothing
-// separates them and they become one seed. Renumbers 1..N.
+// at a convex rim) are merged: for two seeds, the zone within `gap_px` of both is examined. They
+// become one seed when fewer than `max_fraction` of its pixels are a depth edge (relative gradient
+// above the seeds' threshold) or a concave crease (negative curvature beyond the seeds'
+// threshold): nothing separates them. Or when the zone is a convex rim: its mean signed curvature
+// exceeds `rim_min_curvature` (the near surface bends over the edge; between two objects the zone
+// is flat or concave, and curvature is 0 across an occlusion), fewer than `max_fraction` of it
+// are concave creases and fewer than `rim_max_fraction` are depth edges (the far side of a rim
+// is a depth step). rim_max_fraction <= max_fraction turns the rim rule off. Renumbers 1..N.
 void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, double gap_px,
-                      double max_fraction, SeedResult* r) {
+                      double max_fraction, double rim_max_fraction, double rim_min_curvature,
+                      SeedResult* r) {
   const int n = r->objects;
   if (n < 2 || max_fraction <= 0) return;
   const cv::Rect all(0, 0, r->seeds.cols, r->seeds.rows);
@@ -361,10 +366,14 @@ void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, d
       const cv::Mat zone = za & zb;
       const int zone_px = cv::countNonZero(zone);
       if (zone_px < 2 * g) continue;  // they do not face each other
-      const cv::Mat sep = ((depth_gradient(both) > r->depth_gradient_threshold) |
-                           (curvature(both) < -r->curvature_threshold)) &
-                          zone;
-      if (cv::countNonZero(sep) < max_fraction * zone_px) {
+      const cv::Mat edge = (depth_gradient(both) > r->depth_gradient_threshold) & zone;
+      const cv::Mat crease = (curvature(both) < -r->curvature_threshold) & zone;
+      const int crease_px = cv::countNonZero(crease);
+      const bool open = cv::countNonZero(edge | crease) < max_fraction * zone_px;
+      const bool rim = rim_max_fraction > max_fraction && crease_px < max_fraction * zone_px &&
+                       cv::countNonZero(edge) < rim_max_fraction * zone_px &&
+                       cv::mean(curvature(both), zone)[0] > rim_min_curvature;
+      if (open || rim) {
         parent[static_cast<std::size_t>(find(b))] = find(a);
       }
     }
@@ -620,7 +629,8 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
   }
   FinishSeeds(labels, n, extra, params, &r);
   MergeJoinedSeeds(depth_gradient, curvature, params.plane_merge_gap_px,
-                   params.plane_merge_max_edge_fraction, &r);
+                   params.plane_merge_max_edge_fraction, params.plane_merge_rim_max_edge_fraction,
+                   params.plane_merge_rim_min_curvature, &r);
   return r;
 }
 

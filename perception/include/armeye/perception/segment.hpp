@@ -102,6 +102,13 @@ struct SegmentParams {
   /// 0 = off.
   double plane_merge_max_edge_fraction = 0.35;
   double plane_merge_gap_px = 6.0;
+  /// Rim rule of the merge: two seeds whose facing zone is convex on average (mean signed
+  /// curvature > plane_merge_rim_min_curvature) with few concave creases (as above) are one
+  /// object split at a rim when fewer than this fraction of the zone is a depth edge (a rim's far
+  /// side is a depth step; across an occlusion between two objects the zone is flat, curvature 0).
+  /// <= plane_merge_max_edge_fraction = off.
+  double plane_merge_rim_max_edge_fraction = 0.6;
+  double plane_merge_rim_min_curvature = 0.001;
   /// Support-plane inliers farther than this from every candidate are hard background too
   /// (< 0 = off: background only by band_px, as kContours).
   double plane_background_gap_px = -1.0;
