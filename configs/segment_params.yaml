@@ -27,6 +27,9 @@ min_neg_curvature: 0.01
 seed_erode_px: 1
 texture_offset_px: 3
 keep_seed_component: 1
+# pairwise rho (eq. 3.31): the depth component on, the curvature component off (docs/seg.md)
+pairwise_depth: 1
+pairwise_curvature: 0
 min_boundary_px: 40
 depth_median_ksize: 5
 min_object_px: 400

@@ -128,6 +128,7 @@ ObjectProblem BuildObjectProblem(const SceneFeatures& f, const SeedResult& seeds
   }
   // Pairwise feature differences rho_ij (eq. 3.31) for directions 4..7.
   const int off = params.texture_offset_px;
+  const bool use_dz = params.pairwise_depth, use_kn = params.pairwise_curvature;
   cv::Mat rho(roi.height, roi.width * 4, CV_32FC4, cv::Scalar::all(0));
   cv::Matx44d S = cv::Matx44d::zeros();
   double n_pairs = 0;
@@ -156,7 +157,9 @@ ObjectProblem BuildObjectProblem(const SceneFeatures& f, const SeedResult& seeds
         const float dz = (IsValidDepth(z0) && IsValidDepth(z1)) ? std::abs(z0 - z1) : 0.0f;
         const float k0 = f.curvature.at<float>(Y, X), k1 = f.curvature.at<float>(NY, NX);
         const float kn = std::max(std::max(-k0, 0.0f), std::max(-k1, 0.0f));  // eq. 3.32
-        const cv::Vec4f r(da, dt, dz, kn);
+        // Components switched off by the parameters are 0: S_rho keeps only its floor there and
+        // they add nothing to the distance.
+        const cv::Vec4f r(da, dt, use_dz ? dz : 0.0f, use_kn ? kn : 0.0f);
         rho.at<cv::Vec4f>(y, x * 4 + c) = r;
         const std::uint8_t h0 = p.hard.at<std::uint8_t>(y, x), h1 = p.hard.at<std::uint8_t>(ny, nx);
         const std::uint16_t s0v = seeds.seeds.at<std::uint16_t>(Y, X);

@@ -69,6 +69,8 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
       {"plane_merge_rim_min_curvature", &p.plane_merge_rim_min_curvature, nullptr, nullptr},
       {"plane_neck_min_core_px", nullptr, &p.plane_neck_min_core_px, nullptr},
       {"keep_seed_component", nullptr, nullptr, &p.keep_seed_component},
+      {"pairwise_depth", nullptr, nullptr, &p.pairwise_depth},
+      {"pairwise_curvature", nullptr, nullptr, &p.pairwise_curvature},
   };
 }
 

@@ -119,6 +119,14 @@ struct SegmentParams {
   double seed_min_confidence = 0.93;
   // --- pairwise, 3.5 ---
   int texture_offset_px = 3;  ///< texture samples taken this far on each side of an edge
+  /// rho's depth component abs(z_i - z_j) (eq. 3.31); false = 0.
+  bool pairwise_depth = true;
+  /// rho's curvature component, the max negative curvature of the pair (eq. 3.32); false = 0.
+  /// Off by default: the curvature comes from a (2 curvature_half_window_px + 1)^2 neighbourhood,
+  /// so a crease lowers the n-links over a band that wide on both sides of it and the cut slides
+  /// off the outline into it (training half, reconstructed depth: F1 0.940 -> 0.946, precision
+  /// 0.933 -> 0.945; with ground-truth depth too: F1 0.939 -> 0.947; docs/seg.md).
+  bool pairwise_curvature = false;
   // --- output ---
   bool keep_seed_component = true;  ///< keep only the part of a cut connected to its seed
   /// Objects whose final region (after overlaps) has fewer pixels are dropped (specks; 0 = keep).
