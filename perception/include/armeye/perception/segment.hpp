@@ -111,7 +111,7 @@ struct SegmentParams {
   double plane_merge_rim_min_curvature = 0.001;
   /// Support-plane inliers farther than this from every candidate are hard background too
   /// (< 0 = off: background only by band_px, as kContours).
-  double plane_background_gap_px = -1.0;
+  double plane_background_gap_px = 5.0;
   /// A candidate region (after the split, before the size filter) whose mean depth confidence
   /// (SegmentInput::confidence; empty = 1 everywhere) is below this seeds no object: speckled or
   /// untextured depth standing off the plane (far table edges, shadow rims). 0 = off. 0.93 is the
