@@ -44,7 +44,7 @@ plane_max_height_m: 0.5
 plane_support_min_area_m2: 0.03
 plane_max_planes: 2
 plane_split_dilate_px: 2
-plane_background_gap_px: -1
+plane_background_gap_px: 5
 # a candidate region whose mean depth confidence is lower seeds no object (ignored without a
 # confidence: ground-truth or RGB-D depth)
 seed_min_confidence: 0.93

@@ -395,12 +395,24 @@ void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, d
   r->objects = next;
 }
 
-// Holes of the split: a 4-connected component of unlabelled pixels (labels == 0) that lies inside
-// the image, consists of candidates only (above the support) and borders exactly one region is
-// cut out by boundary specks inside that region (depth noise on untextured or strongly textured
-// faces), not by an edge that separates anything: it joins the region. Holes reaching the table
-// (a mug handle's opening) or bordering two regions stay.
-void FillEnclosedHoles(const cv::Mat& candidates, cv::Mat* labels) {
+// Holes of the split: a 4-connected component of unlabelled pixels (labels == 0, and regions of
+// labels 1..n-1 smaller than min_seed_px, which would seed nothing) that lies inside the image,
+// consists of candidates only (above the support) and borders exactly one region is cut out by
+// boundary specks inside that region (depth noise on untextured or strongly textured faces, a
+// dimple), not by an edge that separates anything: it joins the region. Holes reaching the table
+// (a mug handle's opening) or bordering two regions stay (small regions among them become 0).
+void FillEnclosedHoles(const cv::Mat& candidates, int n, int min_seed_px, cv::Mat* labels) {
+  std::vector<int> area(static_cast<std::size_t>(std::max(n, 1)), 0);
+  for (int y = 0; y < labels->rows; ++y) {
+    const int* l = labels->ptr<int>(y);
+    for (int x = 0; x < labels->cols; ++x) ++area[static_cast<std::size_t>(l[x])];
+  }
+  for (int y = 0; y < labels->rows; ++y) {
+    int* l = labels->ptr<int>(y);
+    for (int x = 0; x < labels->cols; ++x) {
+      if (l[x] && area[static_cast<std::size_t>(l[x])] < min_seed_px) l[x] = 0;
+    }
+  }
   cv::Mat cc;
   const int nc = cv::connectedComponents(*labels == 0, cc, 4, CV_32S);
   constexpr int kNone = 0, kMany = -1;
@@ -623,7 +635,7 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
   }
   int n = 0;
   cv::Mat labels = SplitAtNecks(inside, params, &n);
-  FillEnclosedHoles(candidates, &labels);
+  FillEnclosedHoles(candidates, n, params.min_seed_px, &labels);
   if (!confidence.empty() && params.seed_min_confidence > 0 && n > 1) {
     DropUnconfidentRegions(confidence, n, params.seed_min_confidence, &labels);
   }

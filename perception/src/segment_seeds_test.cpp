@@ -126,6 +126,30 @@ TEST(DetectSeedsOnPlane, GivesTwoSeedsToTwoTouchingObjects) {
   EXPECT_NE(ib, kBackgroundSeed);
 }
 
+TEST(DetectSeedsOnPlane, FillsAHoleThatBoundarySpecksCutInsideASeed) {
+  // A 6 cm box with a 2 cm deep dimple in its top: the dimple's step is a closed depth-edge ring
+  // inside the box that separates nothing; the dimple stays above the table, so it is the box's.
+  const PinholeCamera cam = SmallCamera();
+  const cv::Rect box(120, 80, 70, 70), dimple(148, 108, 14, 14);  // box smaller than a support
+  const cv::Mat depth = TableDepth(
+      cam,
+      [&](int x, int y) {
+        if (dimple.contains({x, y})) return 0.04;
+        if (box.contains({x, y})) return 0.06;
+        return 0.0;
+      },
+      6);
+  const SegmentParams p;
+  const Features f = Compute(cam, depth, p);
+  const SeedResult r = PlaneSeeds(cam, f, p);
+  ASSERT_EQ(r.objects, 1);
+  // The ring is in the boundary map, yet the dimple's centre and its rim belong to the seed.
+  EXPECT_GT(cv::countNonZero(r.boundary(dimple)), 20);
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(115, 155), 1);
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(108, 155), 1);
+  EXPECT_EQ(cv::countNonZero(r.seeds(dimple) == 0), 0);
+}
+
 TEST(DetectSeedsOnPlane, DropsSpecksSmallerThanTheMinimumSeed) {
   const PinholeCamera cam = SmallCamera();
   const cv::Rect speck(150, 100, 6, 6);  // 36 px, 2 cm high
@@ -228,6 +252,14 @@ TEST(SegmentParams, ValidatesTheSeedMethodAndPlaneOptions) {
   EXPECT_NE(e.find("seed_min_confidence"), std::string::npos);
   EXPECT_TRUE(SetSegmentParam(&q, "seed_min_confidence", 0.5, &e)) << e;
   EXPECT_EQ(q.seed_min_confidence, 0.5);
+  q = SegmentParams{};
+  q.plane_merge_rim_max_edge_fraction = 1.5;
+  EXPECT_FALSE(q.IsValid(&e));
+  EXPECT_NE(e.find("plane_merge_rim_max_edge_fraction"), std::string::npos);
+  EXPECT_TRUE(SetSegmentParam(&q, "plane_merge_rim_max_edge_fraction", 0.5, &e)) << e;
+  EXPECT_TRUE(SetSegmentParam(&q, "pairwise_curvature", 1, &e)) << e;
+  EXPECT_TRUE(q.pairwise_curvature);
+  EXPECT_TRUE(q.IsValid(&e)) << e;
 }
 
 }  // namespace

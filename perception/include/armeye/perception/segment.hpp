@@ -110,7 +110,9 @@ struct SegmentParams {
   double plane_merge_rim_max_edge_fraction = 0.6;
   double plane_merge_rim_min_curvature = 0.001;
   /// Support-plane inliers farther than this from every candidate are hard background too
-  /// (< 0 = off: background only by band_px, as kContours).
+  /// (< 0 = off: background only by band_px, as kContours). Keeps the cut off shadows beside the
+  /// objects; 5 px is the training half's best (4 px loses the objects' bases and, in the
+  /// synthetic boxes test, each box's outer 4 px; docs/seg.md).
   double plane_background_gap_px = 5.0;
   /// A candidate region (after the split, before the size filter) whose mean depth confidence
   /// (SegmentInput::confidence; empty = 1 everywhere) is below this seeds no object: speckled or
