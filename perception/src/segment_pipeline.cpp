@@ -64,8 +64,7 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
       {"min_object_px", nullptr, &p.min_object_px, nullptr},
       {"plane_merge_max_edge_fraction", &p.plane_merge_max_edge_fraction, nullptr, nullptr},
       {"plane_merge_gap_px", &p.plane_merge_gap_px, nullptr, nullptr},
-      {"plane_merge_rim_max_edge_fraction", &p.plane_merge_rim_max_edge_fraction, nullptr,
-       nullptr},
+      {"plane_merge_rim_max_edge_fraction", &p.plane_merge_rim_max_edge_fraction, nullptr, nullptr},
       {"plane_merge_rim_min_curvature", &p.plane_merge_rim_min_curvature, nullptr, nullptr},
       {"plane_neck_min_core_px", nullptr, &p.plane_neck_min_core_px, nullptr},
       {"keep_seed_component", nullptr, nullptr, &p.keep_seed_component},
@@ -363,7 +362,8 @@ SegmentResult Segment(const SegmentInput& input, const SegmentParams& params) {
         }
       }
     }
-    if (!prep.seeds.candidates.empty()) FillCandidateHoles(prep.seeds.candidates(p.roi), p.hard, &mask);
+    if (!prep.seeds.candidates.empty())
+      FillCandidateHoles(prep.seeds.candidates(p.roi), p.hard, &mask);
     // Overlaps between objects: the pixel goes to the object whose models explain it best.
     for (int y = 0; y < mask.rows; ++y) {
       for (int x = 0; x < mask.cols; ++x) {
