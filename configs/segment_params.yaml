@@ -27,6 +27,9 @@ min_neg_curvature: 0.01
 seed_erode_px: 1
 texture_offset_px: 3
 keep_seed_component: 1
+# pairwise rho (eq. 3.31): the depth component on, the curvature component off (docs/seg.md)
+pairwise_depth: 1
+pairwise_curvature: 0
 min_boundary_px: 40
 depth_median_ksize: 5
 min_object_px: 400
@@ -41,7 +44,7 @@ plane_max_height_m: 0.5
 plane_support_min_area_m2: 0.03
 plane_max_planes: 2
 plane_split_dilate_px: 2
-plane_background_gap_px: -1
+plane_background_gap_px: 5
 # a candidate region whose mean depth confidence is lower seeds no object (ignored without a
 # confidence: ground-truth or RGB-D depth)
 seed_min_confidence: 0.93
@@ -49,3 +52,5 @@ plane_neck_ratio: 2
 plane_neck_min_core_px: 300
 plane_merge_max_edge_fraction: 0.35
 plane_merge_gap_px: 6
+plane_merge_rim_max_edge_fraction: 0.6
+plane_merge_rim_min_curvature: 0.001

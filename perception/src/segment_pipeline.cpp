@@ -64,9 +64,42 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
       {"min_object_px", nullptr, &p.min_object_px, nullptr},
       {"plane_merge_max_edge_fraction", &p.plane_merge_max_edge_fraction, nullptr, nullptr},
       {"plane_merge_gap_px", &p.plane_merge_gap_px, nullptr, nullptr},
+      {"plane_merge_rim_max_edge_fraction", &p.plane_merge_rim_max_edge_fraction, nullptr, nullptr},
+      {"plane_merge_rim_min_curvature", &p.plane_merge_rim_min_curvature, nullptr, nullptr},
       {"plane_neck_min_core_px", nullptr, &p.plane_neck_min_core_px, nullptr},
       {"keep_seed_component", nullptr, nullptr, &p.keep_seed_component},
+      {"pairwise_depth", nullptr, nullptr, &p.pairwise_depth},
+      {"pairwise_curvature", nullptr, nullptr, &p.pairwise_curvature},
   };
+}
+
+// Holes of an object's cut (4-connected components of non-object pixels inside the roi) whose
+// every pixel is a free (hard 0) candidate above the support plane: appearance alone carved them
+// (a face coloured like the table), geometry says they stand on the object; they join it. Holes
+// showing the table (a handle's opening) or holding another seed stay.
+void FillCandidateHoles(const cv::Mat& candidates_roi, const cv::Mat& hard, cv::Mat* mask) {
+  cv::Mat cc;
+  const int nc = cv::connectedComponents(*mask == 0, cc, 4, CV_32S);
+  std::vector<std::uint8_t> keep_out(static_cast<std::size_t>(nc), 0);
+  const int w = mask->cols, h = mask->rows;
+  for (int y = 0; y < h; ++y) {
+    const int* c = cc.ptr<int>(y);
+    const std::uint8_t* cand = candidates_roi.ptr<std::uint8_t>(y);
+    const std::uint8_t* hd = hard.ptr<std::uint8_t>(y);
+    for (int x = 0; x < w; ++x) {
+      if (!c[x]) continue;
+      if (!cand[x] || hd[x] != 0 || x == 0 || y == 0 || x == w - 1 || y == h - 1) {
+        keep_out[static_cast<std::size_t>(c[x])] = 1;
+      }
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    const int* c = cc.ptr<int>(y);
+    std::uint8_t* m = mask->ptr<std::uint8_t>(y);
+    for (int x = 0; x < w; ++x) {
+      if (c[x] && !keep_out[static_cast<std::size_t>(c[x])]) m[x] = 255;
+    }
+  }
 }
 
 }  // namespace
@@ -133,6 +166,10 @@ bool SegmentParams::IsValid(std::string* error) const {
   if (min_object_px < 0) return fail("min_object_px must be >= 0");
   if (!(plane_merge_max_edge_fraction >= 0 && plane_merge_max_edge_fraction <= 1)) {
     return fail("plane_merge_max_edge_fraction must be in [0, 1]");
+  }
+  if (!(plane_merge_rim_max_edge_fraction >= 0 && plane_merge_rim_max_edge_fraction <= 1) ||
+      !std::isfinite(plane_merge_rim_min_curvature)) {
+    return fail("plane_merge_rim_max_edge_fraction must be in [0, 1], the rim curvature finite");
   }
   if (!(plane_merge_gap_px >= 1 && plane_merge_gap_px <= 50)) {
     return fail("plane_merge_gap_px must be in [1, 50]");
@@ -325,6 +362,8 @@ SegmentResult Segment(const SegmentInput& input, const SegmentParams& params) {
         }
       }
     }
+    if (!prep.seeds.candidates.empty())
+      FillCandidateHoles(prep.seeds.candidates(p.roi), p.hard, &mask);
     // Overlaps between objects: the pixel goes to the object whose models explain it best.
     for (int y = 0; y < mask.rows; ++y) {
       for (int x = 0; x < mask.cols; ++x) {

@@ -324,12 +324,17 @@ cv::Mat SplitAtNecks(const cv::Mat& inside, const SegmentParams& params, int* n)
 }
 
 // Seeds that are parts of one object (a mug's inside and outside, a can's top and side, split
-// at a convex rim) are merged: for two seeds, the zone within `gap_px` of both is examined; when
-// fewer than `max_fraction` of its pixels are a depth edge (relative gradient above the seeds'
-// threshold) or a concave crease (negative curvature beyond the seeds' threshold), nothing
-// separates them and they become one seed. Renumbers 1..N.
+// at a convex rim) are merged: for two seeds, the zone within `gap_px` of both is examined. They
+// become one seed when fewer than `max_fraction` of its pixels are a depth edge (relative gradient
+// above the seeds' threshold) or a concave crease (negative curvature beyond the seeds'
+// threshold): nothing separates them. Or when the zone is a convex rim: its mean signed curvature
+// exceeds `rim_min_curvature` (the near surface bends over the edge; between two objects the zone
+// is flat or concave, and curvature is 0 across an occlusion), fewer than `max_fraction` of it
+// are concave creases and fewer than `rim_max_fraction` are depth edges (the far side of a rim
+// is a depth step). rim_max_fraction <= max_fraction turns the rim rule off. Renumbers 1..N.
 void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, double gap_px,
-                      double max_fraction, SeedResult* r) {
+                      double max_fraction, double rim_max_fraction, double rim_min_curvature,
+                      SeedResult* r) {
   const int n = r->objects;
   if (n < 2 || max_fraction <= 0) return;
   const cv::Rect all(0, 0, r->seeds.cols, r->seeds.rows);
@@ -361,10 +366,14 @@ void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, d
       const cv::Mat zone = za & zb;
       const int zone_px = cv::countNonZero(zone);
       if (zone_px < 2 * g) continue;  // they do not face each other
-      const cv::Mat sep = ((depth_gradient(both) > r->depth_gradient_threshold) |
-                           (curvature(both) < -r->curvature_threshold)) &
-                          zone;
-      if (cv::countNonZero(sep) < max_fraction * zone_px) {
+      const cv::Mat edge = (depth_gradient(both) > r->depth_gradient_threshold) & zone;
+      const cv::Mat crease = (curvature(both) < -r->curvature_threshold) & zone;
+      const int crease_px = cv::countNonZero(crease);
+      const bool open = cv::countNonZero(edge | crease) < max_fraction * zone_px;
+      const bool rim = rim_max_fraction > max_fraction && crease_px < max_fraction * zone_px &&
+                       cv::countNonZero(edge) < rim_max_fraction * zone_px &&
+                       cv::mean(curvature(both), zone)[0] > rim_min_curvature;
+      if (open || rim) {
         parent[static_cast<std::size_t>(find(b))] = find(a);
       }
     }
@@ -384,6 +393,63 @@ void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, d
     }
   }
   r->objects = next;
+}
+
+// Holes of the split: a 4-connected component of unlabelled pixels (labels == 0, and regions of
+// labels 1..n-1 smaller than min_seed_px, which would seed nothing) that lies inside the image,
+// consists of candidates only (above the support) and borders exactly one region is cut out by
+// boundary specks inside that region (depth noise on untextured or strongly textured faces, a
+// dimple), not by an edge that separates anything: it joins the region. Holes reaching the table
+// (a mug handle's opening) or bordering two regions stay (small regions among them become 0).
+void FillEnclosedHoles(const cv::Mat& candidates, int n, int min_seed_px, cv::Mat* labels) {
+  std::vector<int> area(static_cast<std::size_t>(std::max(n, 1)), 0);
+  for (int y = 0; y < labels->rows; ++y) {
+    const int* l = labels->ptr<int>(y);
+    for (int x = 0; x < labels->cols; ++x) ++area[static_cast<std::size_t>(l[x])];
+  }
+  for (int y = 0; y < labels->rows; ++y) {
+    int* l = labels->ptr<int>(y);
+    for (int x = 0; x < labels->cols; ++x) {
+      if (l[x] && area[static_cast<std::size_t>(l[x])] < min_seed_px) l[x] = 0;
+    }
+  }
+  cv::Mat cc;
+  const int nc = cv::connectedComponents(*labels == 0, cc, 4, CV_32S);
+  constexpr int kNone = 0, kMany = -1;
+  std::vector<int> owner(static_cast<std::size_t>(nc), kNone);
+  std::vector<std::uint8_t> bad(static_cast<std::size_t>(nc), 0);
+  const int w = labels->cols, h = labels->rows;
+  for (int y = 0; y < h; ++y) {
+    const int* c = cc.ptr<int>(y);
+    const std::uint8_t* cand = candidates.ptr<std::uint8_t>(y);
+    for (int x = 0; x < w; ++x) {
+      const int k = c[x];
+      if (!k) continue;
+      const auto i = static_cast<std::size_t>(k);
+      if (!cand[x] || x == 0 || y == 0 || x == w - 1 || y == h - 1) {
+        bad[i] = 1;
+        continue;
+      }
+      const int nb[4] = {labels->at<int>(y, x - 1), labels->at<int>(y, x + 1),
+                         labels->at<int>(y - 1, x), labels->at<int>(y + 1, x)};
+      for (const int l : nb) {
+        if (!l) continue;
+        if (owner[i] == kNone) {
+          owner[i] = l;
+        } else if (owner[i] != l) {
+          owner[i] = kMany;
+        }
+      }
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    const int* c = cc.ptr<int>(y);
+    int* l = labels->ptr<int>(y);
+    for (int x = 0; x < w; ++x) {
+      const auto i = static_cast<std::size_t>(c[x]);
+      if (c[x] && !bad[i] && owner[i] > 0) l[x] = owner[i];
+    }
+  }
 }
 
 // Regions of `labels` (CV_32S 1..n-1) whose mean confidence is below `min_mean` are cleared (0):
@@ -569,12 +635,14 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
   }
   int n = 0;
   cv::Mat labels = SplitAtNecks(inside, params, &n);
+  FillEnclosedHoles(candidates, n, params.min_seed_px, &labels);
   if (!confidence.empty() && params.seed_min_confidence > 0 && n > 1) {
     DropUnconfidentRegions(confidence, n, params.seed_min_confidence, &labels);
   }
   FinishSeeds(labels, n, extra, params, &r);
   MergeJoinedSeeds(depth_gradient, curvature, params.plane_merge_gap_px,
-                   params.plane_merge_max_edge_fraction, &r);
+                   params.plane_merge_max_edge_fraction, params.plane_merge_rim_max_edge_fraction,
+                   params.plane_merge_rim_min_curvature, &r);
   return r;
 }
 

@@ -102,9 +102,18 @@ struct SegmentParams {
   /// 0 = off.
   double plane_merge_max_edge_fraction = 0.35;
   double plane_merge_gap_px = 6.0;
+  /// Rim rule of the merge: two seeds whose facing zone is convex on average (mean signed
+  /// curvature > plane_merge_rim_min_curvature) with few concave creases (as above) are one
+  /// object split at a rim when fewer than this fraction of the zone is a depth edge (a rim's far
+  /// side is a depth step; across an occlusion between two objects the zone is flat, curvature 0).
+  /// <= plane_merge_max_edge_fraction = off.
+  double plane_merge_rim_max_edge_fraction = 0.6;
+  double plane_merge_rim_min_curvature = 0.001;
   /// Support-plane inliers farther than this from every candidate are hard background too
-  /// (< 0 = off: background only by band_px, as kContours).
-  double plane_background_gap_px = -1.0;
+  /// (< 0 = off: background only by band_px, as kContours). Keeps the cut off shadows beside the
+  /// objects; 5 px is the training half's best (4 px loses the objects' bases and, in the
+  /// synthetic boxes test, each box's outer 4 px; docs/seg.md).
+  double plane_background_gap_px = 5.0;
   /// A candidate region (after the split, before the size filter) whose mean depth confidence
   /// (SegmentInput::confidence; empty = 1 everywhere) is below this seeds no object: speckled or
   /// untextured depth standing off the plane (far table edges, shadow rims). 0 = off. 0.93 is the
@@ -112,6 +121,14 @@ struct SegmentParams {
   double seed_min_confidence = 0.93;
   // --- pairwise, 3.5 ---
   int texture_offset_px = 3;  ///< texture samples taken this far on each side of an edge
+  /// rho's depth component abs(z_i - z_j) (eq. 3.31); false = 0.
+  bool pairwise_depth = true;
+  /// rho's curvature component, the max negative curvature of the pair (eq. 3.32); false = 0.
+  /// Off by default: the curvature comes from a (2 curvature_half_window_px + 1)^2 neighbourhood,
+  /// so a crease lowers the n-links over a band that wide on both sides of it and the cut slides
+  /// off the outline into it (training half, reconstructed depth: F1 0.940 -> 0.946, precision
+  /// 0.933 -> 0.945; with ground-truth depth too: F1 0.939 -> 0.947; docs/seg.md).
+  bool pairwise_curvature = false;
   // --- output ---
   bool keep_seed_component = true;  ///< keep only the part of a cut connected to its seed
   /// Objects whose final region (after overlaps) has fewer pixels are dropped (specks; 0 = keep).
