@@ -720,15 +720,14 @@ int FillFlatRegionsFromPlanes(const cv::Mat& gray, double rho_lo, double rho_hi,
   return filled;
 }
 
-/// A copy of the prepared scan with frame `j` as the reference (for the left-right check).
 /// The pixels whose depth the views resolve to the given fraction (CV_8U, 255 = resolved): a
 /// change of inverse depth by fraction * rho moves the point by at least kResolvablePixels in
 /// some view. For a reference ray x~ = (x_n, y_n, 1) at inverse depth rho, view j sees
 /// v = R x~ + rho t ((R, t) = reference -> view j), and the image motion per unit inverse depth
 /// is d p_j / d rho = (fx (t_x - t_z v_x / v_z), fy (t_y - t_z v_y / v_z)) / v_z, which vanishes
 /// at the epipoles. Pixels without depth (rho <= 0) are 0. Views are tried widest first.
-cv::Mat ResolvedDepthMask(const PreparedScan& p, const std::vector<int>& views,
-                          const cv::Mat& rho, double fraction) {
+cv::Mat ResolvedDepthMask(const PreparedScan& p, const std::vector<int>& views, const cv::Mat& rho,
+                          double fraction) {
   const PinholeCamera& cam = p.camera;
   struct Motion {
     Eigen::Matrix3d R;
@@ -767,6 +766,7 @@ cv::Mat ResolvedDepthMask(const PreparedScan& p, const std::vector<int>& views,
   return out;
 }
 
+/// A copy of the prepared scan with frame `j` as the reference (for the left-right check).
 PreparedScan ReReferenced(const PreparedScan& p, int j) {
   PreparedScan q = p;
   q.reference = j;
