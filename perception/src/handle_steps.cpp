@@ -171,6 +171,8 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
   Eigen::Vector2d centroid(nx * d, ny * d);
   double threshold = t, sigma = 0.0;
   std::vector<float> residuals;
+  int previous_count = -1;
+  double previous_threshold = -1.0;
   for (int r = 0; r < options.refine_iterations; ++r) {
     if (r > 0 && options.refine_sigmas > 0)
       threshold = std::clamp(options.refine_sigmas * sigma, 0.1 * t, static_cast<double>(t));
@@ -185,6 +187,11 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
       ++count;
     }
     if (count < 2) break;
+    // The previous refinement's inliers again (the same count within the same threshold): the
+    // fit is at its fixed point.
+    if (count == previous_count && std::fabs(threshold - previous_threshold) <= 1e-3 * t) break;
+    previous_count = count;
+    previous_threshold = threshold;
     const Eigen::Vector2d mean = sum / count;
     const Eigen::Matrix2d M = sum_sq / count - mean * mean.transpose();  // eq. 2.9
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(M);

@@ -88,6 +88,41 @@ TEST(FitDoorLine, KeepsTheDoorWhenATiltedLineAlsoCatchesAFrameTwoCentimetresProu
   EXPECT_THROW(FitDoorLine(pts, bad, &line), std::invalid_argument);
 }
 
+TEST(FitDoorLine, RefinesANoisyDoorToItsFixedPointNotPartWayThere) {
+  // Reconstructed untextured paint in plan: the door x = 0.5 over 20 cm with 6 mm depth noise,
+  // the frame's face 2 cm proud beside it (10 % of the points). One sample through two noisy
+  // points starts degrees off; the band within t of a tilted line holds the door only where the
+  // line is near it, so each least-squares refinement moves it only part of the way back.
+  std::normal_distribution<double> noise(0.0, 0.006);
+  std::uniform_real_distribution<double> door_y(-0.1, 0.1), frame_y(-0.16, -0.1);
+  double worst_three = 0.0, worst_fixed = 0.0, sum_three = 0.0;
+  for (std::uint64_t seed = 1; seed <= 16; ++seed) {
+    std::mt19937 rng(static_cast<unsigned>(seed));
+    std::vector<Eigen::Vector2f> pts;
+    for (int i = 0; i < 14000; ++i)
+      pts.emplace_back(static_cast<float>(0.5 + noise(rng)), static_cast<float>(door_y(rng)));
+    for (int i = 0; i < 1500; ++i)
+      pts.emplace_back(static_cast<float>(0.48 + 0.3 * noise(rng)),
+                       static_cast<float>(frame_y(rng)));
+    std::shuffle(pts.begin(), pts.end(), rng);
+    DoorLineOptions fixed;
+    fixed.seed = seed;
+    fixed.min_iterations = 1;
+    fixed.max_iterations = 1;  // one sample, through two noisy door points (or one of the frame)
+    DoorLineOptions three = fixed;
+    three.refine_iterations = 3;
+    DoorLine a, b;
+    ASSERT_TRUE(FitDoorLine(pts, fixed, &a));
+    ASSERT_TRUE(FitDoorLine(pts, three, &b));
+    worst_fixed = std::max(worst_fixed, AngleDeg(a.normal, Eigen::Vector2d::UnitX()));
+    worst_three = std::max(worst_three, AngleDeg(b.normal, Eigen::Vector2d::UnitX()));
+    sum_three += AngleDeg(b.normal, Eigen::Vector2d::UnitX());
+  }
+  EXPECT_LT(worst_fixed, 0.3);
+  EXPECT_GT(sum_three / 16, 1.0) << "three refinements now reach the door: the case is too easy";
+  EXPECT_GT(worst_three, 5.0);
+}
+
 TEST(FitDoorLine, SkipsLinesThatDoNotFaceTheCamera) {
   // A door x = 0.5 (normal along x) holding 30 % of the points and the side face of a protruding
   // wall y = -0.1 for x in [0.3, 0.5] (normal along y) holding 70 %: the camera at the origin

@@ -55,9 +55,12 @@ struct DoorLineOptions {
   /// evenly strided points (0 = all); the refinement uses all points.
   int min_iterations = 50;
   int score_points = 20000;
-  /// Least-squares refinements (eqs. 2.9-2.10) on the inliers. The thesis does one, on the
-  /// inliers within t.
-  int refine_iterations = 3;
+  /// Least-squares refinements (eqs. 2.9-2.10) on the inliers, repeated until the inliers stop
+  /// changing (the fit's fixed point), at most refine_iterations times. The thesis does one, on
+  /// the inliers within t. On reconstructed untextured paint (6 mm noise) each refinement moves
+  /// a line that started a few degrees off by only part of the way: three left the door suite's
+  /// paint-lever 2.4 degrees off, the fixed point is 0.9 degrees off.
+  int refine_iterations = 20;
   /// Beyond the thesis: from the second refinement on, the inliers are re-selected within
   /// refine_sigmas robust standard deviations (1.4826 MAD) of the previous fit's residuals,
   /// clamped to [t / 10, t], so that a handle rose 1 cm out does not tilt the door. 0 keeps t.
