@@ -130,7 +130,7 @@ HandleRun RunHandle(const Scan& scan, const std::string& scan_path, const Handle
   run.depth_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   run.result = FindHandle(run.points_base_m, scan.ref().T_base_camera.translation(), job.Options(),
-                          run.confidence);
+                          run.confidence, &scan);
   return run;
 }
 
@@ -164,7 +164,16 @@ nlohmann::json HandleResultToJson(const HandleResult& r) {
                      {"n_grown_points", c.n_grown_points},
                      {"door_behind_steps", c.door_behind_steps},
                      {"n_door_fit_points", c.n_door_fit_points},
-                     {"grow_band_m", {c.grow_band_m[0], c.grow_band_m[1]}}};
+                     {"grow_band_m", {c.grow_band_m[0], c.grow_band_m[1]}},
+                     {"door_views",
+                      {{"refined", c.door_views.refined},
+                       {"n_pixels", c.door_views.n_pixels},
+                       {"n_views", c.door_views.n_views},
+                       {"n_points", c.door_views.n_points},
+                       {"n_inliers", c.door_views.n_inliers},
+                       {"residual_sigma_m", c.door_views.residual_sigma_m},
+                       {"angle_change_deg", c.door_views.angle_change_deg},
+                       {"offset_change_m", c.door_views.offset_change_m}}}};
   j["clusters"] = {{"offsets_m", r.cluster_offsets_m},
                    {"counts", r.cluster_counts},
                    {"door", r.door_cluster},

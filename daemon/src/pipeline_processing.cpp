@@ -110,7 +110,7 @@ Status ThesisHandle(const Scan& scan, const DepthMap& depth, const cv::Mat& poin
                     Detection* out, cv::Mat* overlay) {
   const PinholeCamera& camera = depth.camera;
   const HandleResult r = FindHandle(points_base_m, scan.ref().T_base_camera.translation(),
-                                    HandleOptions{}, depth.confidence);
+                                    HandleOptions{}, depth.confidence, &scan);
   std::optional<OrientedBox> truth;
   if (scan.gt.handle && scan.gt.handle->found) truth = scan.gt.handle->box;
   *overlay = RenderHandleOverlay(ReferenceImageOn(scan, camera), camera, scan.ref().T_base_camera,

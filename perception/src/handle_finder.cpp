@@ -94,7 +94,9 @@ double LocalNoiseAlongView(const cv::Mat& points, const cv::Mat& confidence, flo
 }  // namespace
 
 bool HandleOptions::IsValid(std::string* error) const {
-  if (!door.IsValid(error) || !mean_shift.IsValid(error) || !specks.IsValid(error)) return false;
+  if (!door.IsValid(error) || !door_views.IsValid(error) || !mean_shift.IsValid(error) ||
+      !specks.IsValid(error))
+    return false;
   if (min_points < 2) return Fail(error, "min_points must be at least 2");
   if (!(score_noise_sigmas >= 0.0) || !std::isfinite(score_noise_sigmas))
     return Fail(error, "score_noise_sigmas must not be negative");
@@ -127,6 +129,7 @@ bool HandleOptions::IsValid(std::string* error) const {
 HandleOptions HandleOptions::Thesis() {
   HandleOptions o;
   o.door.refine_iterations = 1;
+  o.door_views.enabled = false;
   o.door.refine_sigmas = 0.0;
   o.edge_margin_fraction = 0.0;
   o.min_handle_offset_m = -1.0;
@@ -162,10 +165,11 @@ const char* ToString(HandleStatus status) {
 }
 
 HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
-                        const HandleOptions& options, const cv::Mat& confidence) {
+                        const HandleOptions& options, const cv::Mat& confidence,
+                        const Scan* views) {
   HandleFinder finder(options);
   HandleResult result;
-  finder.Find(points_base_m, camera_position_base_m, &result, confidence);
+  finder.Find(points_base_m, camera_position_base_m, &result, confidence, views);
   return result;
 }
 
@@ -175,7 +179,7 @@ HandleFinder::HandleFinder(const HandleOptions& options) : options_(options) {
 }
 
 void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
-                        HandleResult* out, const cv::Mat& confidence) {
+                        HandleResult* out, const cv::Mat& confidence, const Scan* views) {
   if (!points_base_m.empty() && points_base_m.type() != CV_32FC3)
     throw std::invalid_argument("FindHandle: the cloud must be CV_32FC3 (organized, base frame)");
   if (!confidence.empty() &&
@@ -277,6 +281,18 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
       break;
     line = far;
     ++result.confidence.door_behind_steps;
+  }
+  if (have_line && views != nullptr && options.door_views.enabled) {
+    result.confidence.door_views =
+        RefineDoorLineInViews(points_base_m, *views, options.door_views, &line);
+    if (result.confidence.door_views.refined) {
+      const float rx = static_cast<float>(line.normal.x()), ry = static_cast<float>(line.normal.y());
+      const float rd = static_cast<float>(line.normal.dot(line.point_m));
+      const float t = static_cast<float>(options.door.inlier_threshold_m);
+      int inliers = 0;
+      for (const Eigen::Vector2f& q : *fit) inliers += std::fabs(rx * q.x() + ry * q.y() - rd) < t;
+      line.n_inliers = inliers;
+    }
   }
   const double inlier_fraction = have_line ? static_cast<double>(line.n_inliers) / n_fit : 0.0;
   result.confidence.door_inlier_fraction = inlier_fraction;

@@ -35,6 +35,9 @@ namespace armeye {
 /// Every parameter of the handle finder; the defaults are the thesis' where it gives one.
 struct HandleOptions {
   DoorLineOptions door;
+  /// Beyond the thesis: the door line refined against the scan's images when Find is given the
+  /// scan (DoorViewOptions; the thesis options turn it off).
+  DoorViewOptions door_views;
   MeanShiftOptions mean_shift;
   SpeckOptions specks;
 
@@ -143,6 +146,9 @@ struct HandleConfidence {
   int n_door_fit_points = 0;          ///< points the door line was fitted to
   /// The excess offset band grown into (from the door, metres); 0, 0 when none.
   double grow_band_m[2] = {0.0, 0.0};
+  /// The door line's refinement against the images (refined = false: not given the scan, too
+  /// few edge pixels near the door, or turned off).
+  DoorViewRefinement door_views;
 };
 
 struct HandleTimings {
@@ -184,9 +190,12 @@ class HandleFinder {
   /// FindHandle into *result (the previous call's result, images included, is overwritten).
   /// `confidence`: empty, or the depth's confidence per pixel (CV_32F, cloud size, 0..1, as
   /// DepthResult::confidence); see HandleOptions::min_door_fit_confidence. Throws
-  /// std::invalid_argument for a confidence of another type or size.
+  /// std::invalid_argument for a confidence of another type or size. `views`: null, or the scan
+  /// the cloud was reconstructed from (its reference view is the cloud's), for
+  /// HandleOptions::door_views.
   void Find(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
-            HandleResult* result, const cv::Mat& confidence = cv::Mat());
+            HandleResult* result, const cv::Mat& confidence = cv::Mat(),
+            const Scan* views = nullptr);
 
   const HandleOptions& options() const { return options_; }
 
@@ -205,12 +214,13 @@ class HandleFinder {
 };
 
 /// Localizes the door handle in an organized base-frame cloud (thesis 2.3, steps 1-4).
-/// `camera_position_base_m` orients the door normal toward the camera; `confidence` as in
-/// HandleFinder::Find.
+/// `camera_position_base_m` orients the door normal toward the camera; `confidence` and `views`
+/// as in HandleFinder::Find.
 /// Throws std::invalid_argument when points_base_m is neither empty nor CV_32FC3 or the options
 /// are invalid;
 /// every data-dependent failure (empty, all-NaN, no door, ...) is a status, never an exception.
 HandleResult FindHandle(const cv::Mat& points_base_m, const Eigen::Vector3d& camera_position_base_m,
-                        const HandleOptions& options = {}, const cv::Mat& confidence = cv::Mat());
+                        const HandleOptions& options = {}, const cv::Mat& confidence = cv::Mat(),
+                        const Scan* views = nullptr);
 
 }  // namespace armeye

@@ -22,6 +22,7 @@
 #include <opencv2/core.hpp>
 
 #include "armeye/core/cloud.hpp"
+#include "armeye/core/scan.hpp"
 
 namespace armeye {
 
@@ -99,6 +100,65 @@ int RansacIterations(double success_probability, double inlier_ratio, int sample
 bool FitDoorLine(const std::vector<Eigen::Vector2f>& points_xy_m, const DoorLineOptions& options,
                  DoorLine* line,
                  const Eigen::Vector2d& view_direction_xy = Eigen::Vector2d::Zero());
+
+/// Beyond the thesis: the door line refined against the scan's images. Reconstructed depth of
+/// an untextured door is a noisy, slanted guess, and its few confident points are the handle's
+/// textured rose (a centimetre proud) and shadow edges (door suite paint-lever-lock: step 1 fits
+/// 3.0 degrees off). The images hold the door exactly at its edges (shadow boundaries, grain,
+/// paint marks): each such pixel of the reference view is swept alone along its ray through
+/// planes parallel to step 1's, to where the other views agree best, and the door line is fitted
+/// again to those points, which are a fraction of a millimetre deep.
+struct DoorViewOptions {
+  bool enabled = true;
+  /// Reference pixels take part where the grey-level gradient (central differences, grey levels
+  /// per pixel) is at least min_gradient, their point lies within band_m of step 1's line, and no
+  /// structure standing 1.5 band_m or more out of the door (a handle, a frame) is within
+  /// contour_px pixels (beside its silhouette the door is hidden or uncovered in other views).
+  double min_gradient = 3.0;
+  double band_m = 0.01;
+  int contour_px = 24;
+  int max_pixels = 800;  ///< evenly strided subset of the qualifying pixels
+  int min_pixels = 100;  ///< fewer pixels, or points, or fewer than half as many inliers: no change
+  int max_views = 16;    ///< the other views compared, evenly spread over the scan
+  /// The sweep: offsets within +-search_offset_m of step 1's plane in sweep_step_m steps, the
+  /// minimum refined by a parabola; kept when every offset more than 3 steps away costs at least
+  /// 1 / distinct_ratio times more.
+  double search_offset_m = 0.02;
+  double sweep_step_m = 0.001;
+  double distinct_ratio = 0.7;
+  /// Residuals (grey levels) are truncated here, so views where the pixel is hidden cost a
+  /// constant.
+  double residual_cap = 10.0;
+  /// The line fit to the swept points: FitDoorLine with this inlier threshold, its normal within
+  /// search_angle_deg of step 1's, at least min_inlier_fraction of the points inliers.
+  double point_threshold_m = 0.002;
+  double search_angle_deg = 5.0;
+  double min_inlier_fraction = 0.3;
+
+  bool IsValid(std::string* error) const;
+};
+
+/// What RefineDoorLineInViews did.
+struct DoorViewRefinement {
+  bool refined = false;  ///< false: step 1's line kept (too little evidence, or turned off)
+  int n_pixels = 0;      ///< reference pixels swept
+  int n_views = 0;       ///< other views compared
+  int n_points = 0;      ///< pixels with a distinct depth
+  int n_inliers = 0;     ///< of those, on the refined line
+  double residual_sigma_m = 0.0;  ///< their robust spread about it
+  double angle_change_deg = 0.0;  ///< refined normal minus step 1's, about the vertical
+  double offset_change_m = 0.0;   ///< along the normal, at the pixels' centroid
+};
+
+/// Refines the vertical door plane through `line` (base frame x-y) from the reference view's
+/// edge pixels near it, each placed in depth by the agreement of the other views of `scan`:
+/// cost(o) = mean_j min((I_j(pi_j(X(o))) - I_ref(u))^2, cap^2) with X(o) the pixel's ray at offset
+/// o from the plane. `points_base_m` is the reference view's organized cloud (CV_32FC3; its points
+/// give the rays; any resolution: they are projected with scan.camera, distortion included).
+/// Frames whose image is empty or of another size are skipped. The normal keeps its sign;
+/// n_inliers is left to the caller. Throws std::invalid_argument for invalid options.
+DoorViewRefinement RefineDoorLineInViews(const cv::Mat& points_base_m, const Scan& scan,
+                                         const DoorViewOptions& options, DoorLine* line);
 
 // ---------------------------------------------------------------------------------------------
 // Step 2: 1-D mean shift.
