@@ -10,6 +10,9 @@
 #include "../perception/src/handle_test_scene.hpp"
 #include "armeye/perception/handle.hpp"
 #include "armeye/perception/handle_steps.hpp"
+#include "armeye/perception/depth.hpp"
+#include "armeye/sim/render.hpp"
+#include "armeye/sim/scene.hpp"
 
 namespace {
 
@@ -145,5 +148,63 @@ void BM_LabelClusterComponents(benchmark::State& state) {
     benchmark::DoNotOptimize(LabelClusterComponents(f.cluster_ids, &comp, &stats));
 }
 BENCHMARK(BM_LabelClusterComponents)->Unit(benchmark::kMillisecond);
+
+// The CLI's and the daemon's path on a simulated door scan: configs/scenes/door/paint-lever-lock
+// (untextured paint, a lever with a lock; 17 frames) reconstructed once by the default method,
+// then steps 1-4 with the depth's confidence and the door line refined against the scan's images
+// (HandleOptions::door_views), beside the same without the images and the thesis' settings.
+//
+//   build/release/bench/armeye_bench --benchmark_filter=HandleOnScan
+struct ScanFixture {
+  Scan scan;
+  cv::Mat points, confidence;
+};
+
+const ScanFixture& GetScan() {
+  static const ScanFixture f = [] {
+    ScanFixture f;
+    f.scan = sim::RenderScan(sim::LoadSceneFile(std::string(ARMEYE_SOURCE_DIR) +
+                                                "/configs/scenes/door/paint-lever-lock.yaml"));
+    const DepthResult d = ReconstructDepth(f.scan);
+    f.points = d.points_base;
+    f.confidence = d.confidence;
+    return f;
+  }();
+  return f;
+}
+
+void RunOnScan(benchmark::State& state, const HandleOptions& options, bool views) {
+  const ScanFixture& f = GetScan();
+  HandleFinder finder(options);
+  HandleResult r;
+  const Eigen::Vector3d camera = f.scan.ref().T_base_camera.translation();
+  for (auto _ : state) {
+    finder.Find(f.points, camera, &r, f.confidence, views ? &f.scan : nullptr);
+    benchmark::DoNotOptimize(r.box);
+  }
+  state.counters["found"] = r.found() ? 1 : 0;
+  state.counters["door_ms"] = r.timings.door_ms;
+  state.counters["view_refined"] = r.confidence.door_views.refined ? 1 : 0;
+  if (f.scan.gt.handle)
+    state.counters["normal_err_deg"] =
+        std::acos(std::min(
+            1.0, std::fabs(r.door_normal_base.dot(f.scan.gt.handle->box.axes.row(2).transpose())))) *
+        180.0 / M_PI;
+}
+
+void BM_HandleOnScan_WithViews(benchmark::State& state) {
+  RunOnScan(state, HandleOptions{}, true);
+}
+BENCHMARK(BM_HandleOnScan_WithViews)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_HandleOnScan_CloudOnly(benchmark::State& state) {
+  RunOnScan(state, HandleOptions{}, false);
+}
+BENCHMARK(BM_HandleOnScan_CloudOnly)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_HandleOnScan_ThesisOptions(benchmark::State& state) {
+  RunOnScan(state, HandleOptions::Thesis(), false);
+}
+BENCHMARK(BM_HandleOnScan_ThesisOptions)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
