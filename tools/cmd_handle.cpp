@@ -27,6 +27,7 @@ HandleOptions HandleJob::Options() const {
   if (seeds > 0) o.mean_shift.n_seeds = seeds;
   if (ransac_threshold_m > 0) o.door.inlier_threshold_m = ransac_threshold_m;
   if (door_fit_confidence >= 0) o.min_door_fit_confidence = door_fit_confidence;
+  if (no_door_views) o.door_views.enabled = false;
   std::string why;
   if (!o.IsValid(&why)) throw std::runtime_error("handle options: " + why);
   return o;
@@ -58,6 +59,8 @@ void AddHandleJobOptions(CLI::App& app, HandleJob* job, bool with_depth_file) {
   app.add_option("--door-fit-confidence", job->door_fit_confidence,
                  "Reconstructed depth: only points this confident fit the door line (default 0.3)")
       ->check(CLI::Range(0.0, 1.0));
+  app.add_flag("--no-door-views", job->no_door_views,
+               "Fit the door line to the cloud only, not refined against the scan's images");
 }
 
 HandleRun RunHandle(const Scan& scan, const std::string& scan_path, const HandleJob& job) {

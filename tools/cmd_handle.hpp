@@ -32,12 +32,15 @@ struct HandleJob {
   double min_confidence = 0.0;
   /// >= 0 overrides HandleOptions::min_door_fit_confidence.
   double door_fit_confidence = -1.0;
+  /// The door line from the cloud only (HandleOptions::door_views off).
+  bool no_door_views = false;
 
   HandleOptions Options() const;
 };
 
 /// Adds --depth (unless `with_depth_file` is false), --gt-depth, --depth-method, --thesis,
-/// --bandwidth-m, --seeds and --ransac-threshold-m.
+/// --bandwidth-m, --seeds, --ransac-threshold-m, --min-confidence, --door-fit-confidence and
+/// --no-door-views.
 void AddHandleJobOptions(CLI::App& app, HandleJob* job, bool with_depth_file);
 
 struct HandleRun {
