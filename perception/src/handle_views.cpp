@@ -271,10 +271,14 @@ DoorViewRefinement RefineDoorLineInViews(const cv::Mat& points_base_m, const Sca
     return info;
   Eigen::Vector2d n = fit.normal.normalized();
   if (n.dot(n0) < 0.0) n = -n;
-  info.refined = true;
   info.angle_change_deg =
       std::atan2(n0.x() * n.y() - n0.y() * n.x(), n0.dot(n)) * 180.0 / M_PI;
   info.offset_change_m = n.dot(fit.point_m) - n.dot(centroid - (n0.dot(centroid) - d0) * n0);
+  // The more precise of the two: exact depth (residual spread of a few hundredths of a
+  // millimetre) keeps its line.
+  if (options.keep_more_precise_cloud && !(fit.residual_sigma_m < line->residual_sigma_m))
+    return info;
+  info.refined = true;
   line->normal = n;
   line->point_m = fit.point_m;
   return info;

@@ -53,6 +53,7 @@ DoorLine TiltedLine() {
   const double a = 3.0 * M_PI / 180.0;
   line.normal = Eigen::Vector2d(std::cos(a), std::sin(a));
   line.point_m = Eigen::Vector2d(0.504, 0.0);
+  line.residual_sigma_m = 0.005;
   return line;
 }
 
@@ -69,6 +70,20 @@ TEST(RefineDoorLineInViews, BringsALineThreeDegreesOffBackOntoTheDoorTheImagesSh
   EXPECT_NEAR(line.normal.dot(line.point_m) / line.normal.norm(), 0.5, 0.001);
   EXPECT_LT(info.residual_sigma_m, 0.001);
   EXPECT_NEAR(info.angle_change_deg, -3.0, 0.2);
+}
+
+TEST(RefineDoorLineInViews, KeepsTheLineOfACloudMorePreciseThanTheImages) {
+  const DoorViews d = MakeDoorViews(0.003);
+  DoorLine line = TiltedLine();
+  line.residual_sigma_m = 0.00004;  // exact depth
+  const DoorViewRefinement info =
+      RefineDoorLineInViews(d.points_base_m, d.scan, DoorViewOptions{}, &line);
+  EXPECT_FALSE(info.refined);
+  EXPECT_NEAR(info.angle_change_deg, -3.0, 0.2);  // what the images said, reported
+  EXPECT_EQ(line.normal, TiltedLine().normal);
+  DoorViewOptions always;
+  always.keep_more_precise_cloud = false;
+  EXPECT_TRUE(RefineDoorLineInViews(d.points_base_m, d.scan, always, &line).refined);
 }
 
 TEST(RefineDoorLineInViews, KeepsStepOnesLineWhenTheDoorHasNoEdgesToMatch) {

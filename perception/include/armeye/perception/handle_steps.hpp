@@ -134,13 +134,18 @@ struct DoorViewOptions {
   double point_threshold_m = 0.002;
   double search_angle_deg = 5.0;
   double min_inlier_fraction = 0.3;
+  /// The refined line replaces step 1's only when its points spread less about it than the
+  /// cloud's about step 1's line (DoorLine::residual_sigma_m): on the door suite exact depth
+  /// spreads 0.04 mm, the swept points 0.5-0.9 mm, reconstructed depth 1.7-5.4 mm.
+  bool keep_more_precise_cloud = true;
 
   bool IsValid(std::string* error) const;
 };
 
 /// What RefineDoorLineInViews did.
 struct DoorViewRefinement {
-  bool refined = false;  ///< false: step 1's line kept (too little evidence, or turned off)
+  bool refined = false;  ///< false: step 1's line kept (too little evidence, a more precise
+                         ///< cloud, or turned off); the other figures are still filled in
   int n_pixels = 0;      ///< reference pixels swept
   int n_views = 0;       ///< other views compared
   int n_points = 0;      ///< pixels with a distinct depth
