@@ -395,6 +395,90 @@ void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, d
   r->objects = next;
 }
 
+// Median of the finite values of `values` (CV_32F) where `mask` (CV_8U, same size) is set; NaN
+// when there are none.
+float MaskedMedian(const cv::Mat& values, const cv::Mat& mask) {
+  std::vector<float> v;
+  for (int y = 0; y < values.rows; ++y) {
+    const float* p = values.ptr<float>(y);
+    const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
+    for (int x = 0; x < values.cols; ++x) {
+      if (m[x] && std::isfinite(p[x])) v.push_back(p[x]);
+    }
+  }
+  if (v.empty()) return std::numeric_limits<float>::quiet_NaN();
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// A seed A lying wholly inside another seed B once B is dilated by `gap_px` and its holes are
+// filled (B surrounds A up to the gaps the split leaves) and lower than its surroundings (median
+// height above the dominant plane below the median of B's pixels within 2 gap_px of A) is a floor
+// seen through an opening of B: a mug's inside bottom, whose concave crease to the inner wall
+// kept it apart (MergeJoinedSeeds). It joins B. An object resting inside another and standing
+// above its surroundings (an apple in a bowl) stays. Renumbers 1..N.
+void MergeEnclosedSeeds(const cv::Mat& height_m, double gap_px, SeedResult* r) {
+  const int n = r->objects;
+  if (n < 2) return;
+  const cv::Rect all(0, 0, r->seeds.cols, r->seeds.rows);
+  const int g = static_cast<int>(std::ceil(gap_px));
+  const cv::Mat kernel =
+      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * g + 1, 2 * g + 1));
+  const cv::Mat near_kernel =
+      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(4 * g + 1, 4 * g + 1));
+  std::vector<cv::Rect> seed_box(static_cast<std::size_t>(n + 1));
+  for (int id = 1; id <= n; ++id)
+    seed_box[static_cast<std::size_t>(id)] = cv::boundingRect(r->seeds == id);
+  std::vector<int> into(static_cast<std::size_t>(n + 1), 0);  // A -> B
+  for (int b = 1; b <= n; ++b) {
+    const cv::Rect sb = seed_box[static_cast<std::size_t>(b)];
+    // B dilated on its box padded by g + 1, holes filled: flood the outside from the padding.
+    const cv::Rect box =
+        cv::Rect(sb.x - g - 1, sb.y - g - 1, sb.width + 2 * g + 2, sb.height + 2 * g + 2) & all;
+    cv::Mat grown;
+    cv::dilate(r->seeds(box) == b, grown, kernel);
+    cv::Mat outside;
+    cv::copyMakeBorder(grown, outside, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::floodFill(outside, cv::Point(0, 0), cv::Scalar(128));
+    const cv::Mat filled = outside(cv::Rect(1, 1, box.width, box.height)) != 128;
+    for (int a = 1; a <= n; ++a) {
+      const cv::Rect sa = seed_box[static_cast<std::size_t>(a)];
+      if (a == b || into[static_cast<std::size_t>(a)] || (sa & box) != sa) continue;
+      const cv::Mat seed_a = r->seeds(sa) == a;
+      if (cv::countNonZero(seed_a & ~filled(sa - box.tl())) > 0) continue;
+      // Heights of A and of B around it.
+      const cv::Rect around =
+          cv::Rect(sa.x - 2 * g, sa.y - 2 * g, sa.width + 4 * g, sa.height + 4 * g) & all;
+      cv::Mat near_a;
+      cv::dilate(r->seeds(around) == a, near_a, near_kernel);
+      const float h_a = MaskedMedian(height_m(sa), seed_a);
+      const float h_b = MaskedMedian(height_m(around), near_a & (r->seeds(around) == b));
+      if (h_a < h_b) into[static_cast<std::size_t>(a)] = b;
+    }
+  }
+  std::vector<std::uint16_t> remap(static_cast<std::size_t>(n + 1), 0);
+  int next = 0;
+  auto root = [&](int id) {
+    for (int hops = 0; into[static_cast<std::size_t>(id)] && hops <= n; ++hops)
+      id = into[static_cast<std::size_t>(id)];
+    return id;
+  };
+  for (int id = 1; id <= n; ++id) {
+    const int top = root(id);
+    if (!remap[static_cast<std::size_t>(top)])
+      remap[static_cast<std::size_t>(top)] = static_cast<std::uint16_t>(++next);
+    remap[static_cast<std::size_t>(id)] = remap[static_cast<std::size_t>(top)];
+  }
+  for (int y = 0; y < r->seeds.rows; ++y) {
+    std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
+    for (int x = 0; x < r->seeds.cols; ++x) {
+      if (s[x] != 0 && s[x] != kBackgroundSeed) s[x] = remap[s[x]];
+    }
+  }
+  r->objects = next;
+}
+
 // Holes of the split: a 4-connected component of unlabelled pixels (labels == 0, and regions of
 // labels 1..n-1 smaller than min_seed_px, which would seed nothing) that lies inside the image,
 // consists of candidates only (above the support) and borders exactly one region is cut out by
@@ -566,11 +650,13 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
   };
   // Candidates above the dominant plane; support = its inliers.
   cv::Mat candidates(size, CV_8U, cv::Scalar(0)), support(size, CV_8U, cv::Scalar(0));
+  cv::Mat height_m(size, CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
   for (int y = 0; y < size.height; ++y) {
     for (int x = 0; x < size.width; ++x) {
       if (!valid.at<std::uint8_t>(y, x)) continue;
       const Eigen::Vector3d p = point(x, y);
       const double h = dominant.head<3>().dot(p) + dominant[3];
+      height_m.at<float>(y, x) = static_cast<float>(h);
       const double m = margin(p.z());
       if (h > m && h < params.plane_max_height_m) candidates.at<std::uint8_t>(y, x) = 255;
       if (std::abs(h) <= m) support.at<std::uint8_t>(y, x) = 255;
@@ -643,6 +729,8 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
   MergeJoinedSeeds(depth_gradient, curvature, params.plane_merge_gap_px,
                    params.plane_merge_max_edge_fraction, params.plane_merge_rim_max_edge_fraction,
                    params.plane_merge_rim_min_curvature, &r);
+  if (params.plane_merge_max_edge_fraction > 0)
+    MergeEnclosedSeeds(height_m, params.plane_merge_gap_px, &r);
   return r;
 }
 

@@ -150,6 +150,44 @@ TEST(DetectSeedsOnPlane, FillsAHoleThatBoundarySpecksCutInsideASeed) {
   EXPECT_EQ(cv::countNonZero(r.seeds(dimple) == 0), 0);
 }
 
+// A cup: an 8 cm square wall whose inside slopes down over 12 px to a well whose floor (or, for
+// an apple in a bowl, a block) stands `inner_m` above the table. The floor meets the slope at a
+// concave crease all round, so no rule of the merge joins the two by their facing zone.
+cv::Mat CupDepth(const PinholeCamera& cam, double inner_m, std::uint32_t seed) {
+  const cv::Rect cup(115, 75, 80, 80), well(140, 100, 30, 30);  // cup smaller than a support
+  return TableDepth(
+      cam,
+      [&](int x, int y) {
+        if (well.contains({x, y})) return inner_m;
+        if (!cup.contains({x, y})) return 0.0;
+        const int dx = std::max({well.x - x, x - (well.br().x - 1), 0});
+        const int dy = std::max({well.y - y, y - (well.br().y - 1), 0});
+        const double t = std::min(1.0, std::hypot(dx, dy) / 12.0);
+        return inner_m < 0.08 ? 0.015 + t * (0.08 - 0.015) : 0.08;
+      },
+      seed);
+}
+
+TEST(DetectSeedsOnPlane, JoinsAFloorSeenThroughAnOpeningToItsObject) {
+  // The well's floor, 1.5 cm high, is enclosed by the wall and lower than it: the cup's inside.
+  const PinholeCamera cam = SmallCamera();
+  const SegmentParams p;
+  const SeedResult r = PlaneSeeds(cam, Compute(cam, CupDepth(cam, 0.015, 7), p), p);
+  ASSERT_EQ(r.objects, 1);
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(115, 155), 1);  // the floor
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(82, 155), 1);   // the wall
+}
+
+TEST(DetectSeedsOnPlane, KeepsAnObjectStandingInsideAnotherApart) {
+  // A block 12 cm high inside the 8 cm wall (an apple in a bowl) is enclosed but stands above
+  // its surroundings: two seeds.
+  const PinholeCamera cam = SmallCamera();
+  const SegmentParams p;
+  const SeedResult r = PlaneSeeds(cam, Compute(cam, CupDepth(cam, 0.12, 8), p), p);
+  ASSERT_EQ(r.objects, 2);
+  EXPECT_NE(r.seeds.at<std::uint16_t>(115, 155), r.seeds.at<std::uint16_t>(82, 155));
+}
+
 TEST(DetectSeedsOnPlane, DropsSpecksSmallerThanTheMinimumSeed) {
   const PinholeCamera cam = SmallCamera();
   const cv::Rect speck(150, 100, 6, 6);  // 36 px, 2 cm high
