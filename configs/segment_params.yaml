@@ -54,3 +54,7 @@ plane_merge_max_edge_fraction: 0.35
 plane_merge_gap_px: 6
 plane_merge_rim_max_edge_fraction: 0.6
 plane_merge_rim_min_curvature: 0.001
+# merge order and conflicts (docs/seg.md, session 9): no merge unless one seed bends convex toward
+# the other (bend > plane_merge_min_bend); rims bending more than plane_merge_rim_min_bend first
+plane_merge_min_bend: 0
+plane_merge_rim_min_bend: 0.01

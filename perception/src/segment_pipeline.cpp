@@ -66,6 +66,8 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
       {"plane_merge_gap_px", &p.plane_merge_gap_px, nullptr, nullptr},
       {"plane_merge_rim_max_edge_fraction", &p.plane_merge_rim_max_edge_fraction, nullptr, nullptr},
       {"plane_merge_rim_min_curvature", &p.plane_merge_rim_min_curvature, nullptr, nullptr},
+      {"plane_merge_min_bend", &p.plane_merge_min_bend, nullptr, nullptr},
+      {"plane_merge_rim_min_bend", &p.plane_merge_rim_min_bend, nullptr, nullptr},
       {"plane_neck_min_core_px", nullptr, &p.plane_neck_min_core_px, nullptr},
       {"keep_seed_component", nullptr, nullptr, &p.keep_seed_component},
       {"pairwise_depth", nullptr, nullptr, &p.pairwise_depth},
@@ -168,8 +170,10 @@ bool SegmentParams::IsValid(std::string* error) const {
     return fail("plane_merge_max_edge_fraction must be in [0, 1]");
   }
   if (!(plane_merge_rim_max_edge_fraction >= 0 && plane_merge_rim_max_edge_fraction <= 1) ||
-      !std::isfinite(plane_merge_rim_min_curvature)) {
-    return fail("plane_merge_rim_max_edge_fraction must be in [0, 1], the rim curvature finite");
+      !std::isfinite(plane_merge_rim_min_curvature) || !std::isfinite(plane_merge_rim_min_bend) ||
+      !std::isfinite(plane_merge_min_bend)) {
+    return fail(
+        "plane_merge_rim_max_edge_fraction must be in [0, 1], the rim curvature and bends finite");
   }
   if (!(plane_merge_gap_px >= 1 && plane_merge_gap_px <= 50)) {
     return fail("plane_merge_gap_px must be in [1, 50]");

@@ -325,58 +325,103 @@ cv::Mat SplitAtNecks(const cv::Mat& inside, const SegmentParams& params, int* n)
 
 // Seeds that are parts of one object (a mug's inside and outside, a can's top and side, split
 // at a convex rim) are merged: for two seeds, the zone within `gap_px` of both is examined. They
-// become one seed when fewer than `max_fraction` of its pixels are a depth edge (relative gradient
+// are one object when fewer than `max_fraction` of its pixels are a depth edge (relative gradient
 // above the seeds' threshold) or a concave crease (negative curvature beyond the seeds'
-// threshold): nothing separates them. Or when the zone is a convex rim: its mean signed curvature
-// exceeds `rim_min_curvature` (the near surface bends over the edge; between two objects the zone
-// is flat or concave, and curvature is 0 across an occlusion), fewer than `max_fraction` of it
-// are concave creases and fewer than `rim_max_fraction` are depth edges (the far side of a rim
-// is a depth step). rim_max_fraction <= max_fraction turns the rim rule off. Renumbers 1..N.
+// threshold): nothing separates them ("open"). Or when the zone is a convex rim: its mean signed
+// curvature exceeds `rim_min_curvature` (the near surface bends over the edge; between two objects
+// the zone is flat or concave, and curvature is 0 across an occlusion), fewer than `max_fraction`
+// of it are concave creases and fewer than `rim_max_fraction` are depth edges (the far side of a
+// rim is a depth step). rim_max_fraction <= max_fraction turns the rim rule off.
+// The bend of a pair is the larger of the two seeds' mean curvature over their pixels within
+// 2 gap_px of the other; a pair whose bend is not above `min_bend` does not merge (neither side
+// bends over toward the other: one box resting on another meets it in a concave crease).
+// Order and conflicts: two seeds whose zone is at least max(`rim_max_fraction`, `max_fraction`)
+// concave crease are apart (a cannot-link: two objects pressed together), and no merge joins
+// two groups holding such a pair. Rims with a clear bend (above `rim_min_bend`: a mug's outside
+// bending over its rim) merge first, then the rest by increasing edge-or-crease fraction. So the
+// insides of two touching mugs, whose rims meet in a smooth convex band (open, little bend), stay
+// apart once each has joined its own outside and the outsides are pressed together in a crease.
+// Renumbers 1..N.
 void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, double gap_px,
                       double max_fraction, double rim_max_fraction, double rim_min_curvature,
-                      SeedResult* r) {
+                      double rim_min_bend, double min_bend, SeedResult* r) {
   const int n = r->objects;
   if (n < 2 || max_fraction <= 0) return;
   const cv::Rect all(0, 0, r->seeds.cols, r->seeds.rows);
   const int g = static_cast<int>(std::ceil(gap_px));
   const cv::Mat kernel =
       cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * g + 1, 2 * g + 1));
+  const cv::Mat near_kernel =
+      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(4 * g + 1, 4 * g + 1));
   std::vector<cv::Rect> box(static_cast<std::size_t>(n + 1));
-  std::vector<cv::Mat> grown(static_cast<std::size_t>(n + 1));  // dilated seed, on box
+  std::vector<cv::Mat> seed(static_cast<std::size_t>(n + 1));   // seed mask, on box
+  std::vector<cv::Mat> grown(static_cast<std::size_t>(n + 1));  // dilated by gap_px, on box
+  std::vector<cv::Mat> near(static_cast<std::size_t>(n + 1));   // dilated by 2 gap_px, on box
   for (int id = 1; id <= n; ++id) {
+    const auto i = static_cast<std::size_t>(id);
     const cv::Rect b = cv::boundingRect(r->seeds == id);
-    box[static_cast<std::size_t>(id)] =
-        cv::Rect(b.x - g, b.y - g, b.width + 2 * g, b.height + 2 * g) & all;
-    cv::dilate(r->seeds(box[static_cast<std::size_t>(id)]) == id,
-               grown[static_cast<std::size_t>(id)], kernel);
+    box[i] = cv::Rect(b.x - 2 * g, b.y - 2 * g, b.width + 4 * g, b.height + 4 * g) & all;
+    seed[i] = r->seeds(box[i]) == id;
+    cv::dilate(seed[i], grown[i], kernel);
+    cv::dilate(seed[i], near[i], near_kernel);
   }
+  struct Merge {
+    int a, b;
+    bool bend;
+    double fraction;
+  };
+  std::vector<Merge> merges;
+  std::vector<std::pair<int, int>> apart;
+  for (int a = 1; a <= n; ++a) {
+    for (int b = a + 1; b <= n; ++b) {
+      const auto ia = static_cast<std::size_t>(a), ib = static_cast<std::size_t>(b);
+      const cv::Rect both = box[ia] & box[ib];
+      if (both.area() == 0) continue;
+      const cv::Mat zone = grown[ia](both - box[ia].tl()) & grown[ib](both - box[ib].tl());
+      const int zone_px = cv::countNonZero(zone);
+      if (zone_px < 2 * g) continue;  // they do not face each other
+      const cv::Mat edge = (depth_gradient(both) > r->depth_gradient_threshold) & zone;
+      const cv::Mat crease = (curvature(both) < -r->curvature_threshold) & zone;
+      const int crease_px = cv::countNonZero(crease);
+      const double fraction = cv::countNonZero(edge | crease) / static_cast<double>(zone_px);
+      if (crease_px >= std::max(rim_max_fraction, max_fraction) * zone_px) {
+        apart.emplace_back(a, b);
+        continue;
+      }
+      const bool open = fraction < max_fraction;
+      const bool rim = rim_max_fraction > max_fraction && crease_px < max_fraction * zone_px &&
+                       cv::countNonZero(edge) < rim_max_fraction * zone_px &&
+                       cv::mean(curvature(both), zone)[0] > rim_min_curvature;
+      if (!open && !rim) continue;
+      // The bend: mean curvature of each seed's pixels near the other, the larger.
+      const cv::Mat a_near_b = seed[ia](both - box[ia].tl()) & near[ib](both - box[ib].tl());
+      const cv::Mat b_near_a = seed[ib](both - box[ib].tl()) & near[ia](both - box[ia].tl());
+      double bend = -std::numeric_limits<double>::infinity();
+      if (cv::countNonZero(a_near_b)) bend = std::max(bend, cv::mean(curvature(both), a_near_b)[0]);
+      if (cv::countNonZero(b_near_a)) bend = std::max(bend, cv::mean(curvature(both), b_near_a)[0]);
+      if (!(bend > min_bend)) continue;
+      merges.push_back({a, b, rim && bend > rim_min_bend, fraction});
+    }
+  }
+  std::stable_sort(merges.begin(), merges.end(), [](const Merge& x, const Merge& y) {
+    if (x.bend != y.bend) return x.bend;
+    return x.fraction < y.fraction;
+  });
   std::vector<int> parent(static_cast<std::size_t>(n + 1));
   for (int i = 0; i <= n; ++i) parent[static_cast<std::size_t>(i)] = i;
   auto find = [&](int i) {
     while (parent[static_cast<std::size_t>(i)] != i) i = parent[static_cast<std::size_t>(i)];
     return i;
   };
-  for (int a = 1; a <= n; ++a) {
-    for (int b = a + 1; b <= n; ++b) {
-      const cv::Rect ia = box[static_cast<std::size_t>(a)], ib = box[static_cast<std::size_t>(b)];
-      const cv::Rect both = ia & ib;
-      if (both.area() == 0) continue;
-      const cv::Mat za = grown[static_cast<std::size_t>(a)](both - ia.tl());
-      const cv::Mat zb = grown[static_cast<std::size_t>(b)](both - ib.tl());
-      const cv::Mat zone = za & zb;
-      const int zone_px = cv::countNonZero(zone);
-      if (zone_px < 2 * g) continue;  // they do not face each other
-      const cv::Mat edge = (depth_gradient(both) > r->depth_gradient_threshold) & zone;
-      const cv::Mat crease = (curvature(both) < -r->curvature_threshold) & zone;
-      const int crease_px = cv::countNonZero(crease);
-      const bool open = cv::countNonZero(edge | crease) < max_fraction * zone_px;
-      const bool rim = rim_max_fraction > max_fraction && crease_px < max_fraction * zone_px &&
-                       cv::countNonZero(edge) < rim_max_fraction * zone_px &&
-                       cv::mean(curvature(both), zone)[0] > rim_min_curvature;
-      if (open || rim) {
-        parent[static_cast<std::size_t>(find(b))] = find(a);
-      }
+  for (const Merge& m : merges) {
+    const int ra = find(m.a), rb = find(m.b);
+    if (ra == rb) continue;
+    bool conflict = false;
+    for (const auto& [u, v] : apart) {
+      const int fu = find(u), fv = find(v);
+      if ((fu == ra && fv == rb) || (fu == rb && fv == ra)) conflict = true;
     }
+    if (!conflict) parent[static_cast<std::size_t>(rb)] = ra;
   }
   std::vector<std::uint16_t> remap(static_cast<std::size_t>(n + 1), 0);
   int next = 0;
@@ -728,7 +773,8 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
   FinishSeeds(labels, n, extra, params, &r);
   MergeJoinedSeeds(depth_gradient, curvature, params.plane_merge_gap_px,
                    params.plane_merge_max_edge_fraction, params.plane_merge_rim_max_edge_fraction,
-                   params.plane_merge_rim_min_curvature, &r);
+                   params.plane_merge_rim_min_curvature, params.plane_merge_rim_min_bend,
+                   params.plane_merge_min_bend, &r);
   if (params.plane_merge_max_edge_fraction > 0)
     MergeEnclosedSeeds(height_m, params.plane_merge_gap_px, &r);
   return r;

@@ -2,6 +2,7 @@
 // table, objects whose base blends smoothly into the table (as in reconstructed depth).
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -297,6 +298,18 @@ TEST(SegmentParams, ValidatesTheSeedMethodAndPlaneOptions) {
   EXPECT_TRUE(SetSegmentParam(&q, "plane_merge_rim_max_edge_fraction", 0.5, &e)) << e;
   EXPECT_TRUE(SetSegmentParam(&q, "pairwise_curvature", 1, &e)) << e;
   EXPECT_TRUE(q.pairwise_curvature);
+  EXPECT_TRUE(q.IsValid(&e)) << e;
+  // The merge's bends: any finite curvature, set by key like the others.
+  q = SegmentParams{};
+  q.plane_merge_min_bend = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(q.IsValid(&e));
+  EXPECT_NE(e.find("bends finite"), std::string::npos);
+  q = SegmentParams{};
+  q.plane_merge_rim_min_bend = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(q.IsValid(&e));
+  EXPECT_TRUE(SetSegmentParam(&q, "plane_merge_rim_min_bend", 0.02, &e)) << e;
+  EXPECT_TRUE(SetSegmentParam(&q, "plane_merge_min_bend", -0.001, &e)) << e;
+  EXPECT_EQ(q.plane_merge_min_bend, -0.001);
   EXPECT_TRUE(q.IsValid(&e)) << e;
 }
 

@@ -109,6 +109,14 @@ struct SegmentParams {
   /// <= plane_merge_max_edge_fraction = off.
   double plane_merge_rim_max_edge_fraction = 0.6;
   double plane_merge_rim_min_curvature = 0.001;
+  /// The bend of two seeds: the larger of their mean curvatures over their pixels within
+  /// 2 plane_merge_gap_px of the other. Pairs whose bend is not above plane_merge_min_bend never
+  /// merge (one box resting on another: concave on both sides); rims whose bend is above
+  /// plane_merge_rim_min_bend merge before the other pairs; a pair whose zone is
+  /// plane_merge_max_edge_fraction or more concave crease never ends in one group (the insides
+  /// of two touching mugs stay apart once each joined its own outside; docs/seg.md).
+  double plane_merge_min_bend = 0.0;
+  double plane_merge_rim_min_bend = 0.01;
   /// Support-plane inliers farther than this from every candidate are hard background too
   /// (< 0 = off: background only by band_px, as kContours). Keeps the cut off shadows beside the
   /// objects; 5 px is the training half's best (4 px loses the objects' bases and, in the
