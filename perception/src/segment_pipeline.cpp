@@ -75,13 +75,18 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
   };
 }
 
-// Holes of an object's cut (4-connected components of non-object pixels inside the roi) whose
-// every pixel is a free (hard 0) candidate above the support plane: appearance alone carved them
-// (a face coloured like the table), geometry says they stand on the object; they join it. Holes
-// showing the table (a handle's opening) or holding another seed stay.
-void FillCandidateHoles(const cv::Mat& candidates_roi, const cv::Mat& hard, cv::Mat* mask) {
-  cv::Mat cc;
-  const int nc = cv::connectedComponents(*mask == 0, cc, 4, CV_32S);
+// Holes of an object's cut (4-connected components of non-object pixels inside the roi, not
+// reaching its border) whose every pixel is a free (hard 0) candidate above the support plane:
+// appearance alone carved them (a face coloured like the table), geometry says they stand on the
+// object; they join it. Holes smaller than `any_below_px` join it whatever they hold (speckled
+// depth inside a face leaves non-candidate pinholes; a region that small would be dropped as a
+// speck anyway, see min_object_px); pixels of another seed among them stay that seed's when the
+// overlaps are resolved. Larger holes showing the table (a handle's opening) or holding another
+// seed stay.
+void FillCandidateHoles(const cv::Mat& candidates_roi, const cv::Mat& hard, int any_below_px,
+                        cv::Mat* mask) {
+  cv::Mat cc, st, ce;
+  const int nc = cv::connectedComponentsWithStats(*mask == 0, cc, st, ce, 4, CV_32S);
   std::vector<std::uint8_t> keep_out(static_cast<std::size_t>(nc), 0);
   const int w = mask->cols, h = mask->rows;
   for (int y = 0; y < h; ++y) {
@@ -90,7 +95,9 @@ void FillCandidateHoles(const cv::Mat& candidates_roi, const cv::Mat& hard, cv::
     const std::uint8_t* hd = hard.ptr<std::uint8_t>(y);
     for (int x = 0; x < w; ++x) {
       if (!c[x]) continue;
-      if (!cand[x] || hd[x] != 0 || x == 0 || y == 0 || x == w - 1 || y == h - 1) {
+      const bool border = x == 0 || y == 0 || x == w - 1 || y == h - 1;
+      const bool small = st.at<int>(c[x], cv::CC_STAT_AREA) < any_below_px;
+      if (border || (!small && (!cand[x] || hd[x] != 0))) {
         keep_out[static_cast<std::size_t>(c[x])] = 1;
       }
     }
@@ -367,7 +374,7 @@ SegmentResult Segment(const SegmentInput& input, const SegmentParams& params) {
       }
     }
     if (!prep.seeds.candidates.empty())
-      FillCandidateHoles(prep.seeds.candidates(p.roi), p.hard, &mask);
+      FillCandidateHoles(prep.seeds.candidates(p.roi), p.hard, params.min_object_px, &mask);
     // Overlaps between objects: the pixel goes to the object whose models explain it best.
     for (int y = 0; y < mask.rows; ++y) {
       for (int x = 0; x < mask.cols; ++x) {

@@ -1,5 +1,6 @@
 #include "armeye/perception/segment.hpp"
 
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -88,6 +89,21 @@ TEST(Segment, CutsEveryBoxWithHighF1) {
     EXPECT_GT(F1(s.truth, r.labels, t, p), 0.95) << "box " << t;
   }
   EXPECT_NEAR(r.objects[0].centroid_base_m.z(), 0.75, 0.01);  // identity pose: camera frame
+}
+
+TEST(Segment, FillsAPinholeOfUnknownDepthInsideAnObject) {
+  // A 10x10 patch of a box's top with no depth (speckle of reconstructed depth) and the table's
+  // colour: no candidate, appearance says table; a hole that small joins the box.
+  Scene s = TableWithBoxes(1, 3);
+  const cv::Rect pin(70, 60, 10, 10);  // inside box 1 {40, 40, 70, 50}; the cut alone leaves 12
+  s.in.depth_m(pin).setTo(std::numeric_limits<float>::quiet_NaN());
+  s.in.image(pin).setTo(s.in.image.at<cv::Vec3b>(5, 5));
+  SegmentParams params;
+  params.depth_median_ksize = 1;
+  const SegmentResult r = Segment(s.in, params);
+  ASSERT_EQ(r.objects.size(), 1u);
+  EXPECT_EQ(cv::countNonZero(r.labels(pin) == 1), pin.area());
+  EXPECT_GT(F1(s.truth, r.labels, 1, 1), 0.95);
 }
 
 TEST(Segment, LeavesTheCallersDepthUntouched) {

@@ -139,7 +139,8 @@ struct SegmentParams {
   bool pairwise_curvature = false;
   // --- output ---
   bool keep_seed_component = true;  ///< keep only the part of a cut connected to its seed
-  /// Objects whose final region (after overlaps) has fewer pixels are dropped (specks; 0 = keep).
+  /// Objects whose final region (after overlaps) has fewer pixels are dropped (specks; 0 = keep),
+  /// and holes of a cut with fewer pixels join it (plane seeds; pinholes of speckled depth).
   int min_object_px = 400;
 
   /// False with a sentence in *error (may be null) when a value is out of range.
