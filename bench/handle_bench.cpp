@@ -202,6 +202,29 @@ void BM_HandleOnScan_CloudOnly(benchmark::State& state) {
 }
 BENCHMARK(BM_HandleOnScan_CloudOnly)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The refinement alone, from the line the cloud gives (steps 1 without it).
+void BM_RefineDoorLineInViews(benchmark::State& state) {
+  const ScanFixture& f = GetScan();
+  HandleOptions cloud_only;
+  cloud_only.door_views.enabled = false;
+  const HandleResult r =
+      FindHandle(f.points, f.scan.ref().T_base_camera.translation(), cloud_only, f.confidence);
+  DoorLine start;
+  start.normal = r.door_normal_base.head<2>();
+  start.point_m = r.door_offset_m * start.normal;
+  start.residual_sigma_m = r.confidence.door_noise_m;
+  DoorViewRefinement info;
+  for (auto _ : state) {
+    DoorLine line = start;
+    info = RefineDoorLineInViews(f.points, f.scan, DoorViewOptions{}, &line);
+    benchmark::DoNotOptimize(line);
+  }
+  state.counters["refined"] = info.refined ? 1 : 0;
+  state.counters["pixels"] = info.n_pixels;
+  state.counters["points"] = info.n_points;
+}
+BENCHMARK(BM_RefineDoorLineInViews)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_HandleOnScan_ThesisOptions(benchmark::State& state) {
   RunOnScan(state, HandleOptions::Thesis(), false);
 }

@@ -146,6 +146,8 @@ DoorViewRefinement RefineDoorLineInViews(const cv::Mat& points_base_m, const Sca
   band.setTo(0, proud);
   std::vector<Pixel> pixels;
   Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  const bool same_grid =
+      !camera.HasDistortion() && rows == ref.grey.rows && cols == ref.grey.cols;
   for (int gy = 0; gy < grid_rows; ++gy) {
     const cv::Vec3f* row = points_base_m.ptr<cv::Vec3f>(gy * stride);
     const std::uint8_t* b = band.ptr<std::uint8_t>(gy);
@@ -153,8 +155,9 @@ DoorViewRefinement RefineDoorLineInViews(const cv::Mat& points_base_m, const Sca
       if (!b[gx]) continue;
       const cv::Vec3f& p = row[gx * stride];
       const Eigen::Vector3f X(p[0], p[1], p[2]);
-      float u = 0, v = 0;
-      if (!ProjectInto(camera, ref, X, &u, &v)) continue;
+      float u = static_cast<float>(gx * stride), v = static_cast<float>(gy * stride);
+      // The cloud on the image's own grid (no distortion): its pixel is the image pixel.
+      if (!same_grid && !ProjectInto(camera, ref, X, &u, &v)) continue;
       if (u < 1.0f || v < 1.0f || u >= ref.grey.cols - 2.0f || v >= ref.grey.rows - 2.0f) continue;
       const float ix = 0.5f * (Bilinear(ref.grey, u + 1, v) - Bilinear(ref.grey, u - 1, v));
       const float iy = 0.5f * (Bilinear(ref.grey, u, v + 1) - Bilinear(ref.grey, u, v - 1));
@@ -200,32 +203,54 @@ DoorViewRefinement RefineDoorLineInViews(const cv::Mat& points_base_m, const Sca
   const float nx = static_cast<float>(n0.x()), ny = static_cast<float>(n0.y());
   const float along_origin = nx * ref.C.x() + ny * ref.C.y();
   std::vector<Eigen::Vector2f> found(pixels.size(), Eigen::Vector2f::Constant(NAN));
+  const bool distorted = camera.HasDistortion();
+  const float fx = static_cast<float>(camera.fx), fy = static_cast<float>(camera.fy);
+  const float cx = static_cast<float>(camera.cx), cy = static_cast<float>(camera.cy);
   cv::parallel_for_(cv::Range(0, static_cast<int>(pixels.size())), [&](const cv::Range& range) {
-    std::vector<float> cost(static_cast<std::size_t>(steps));
+    std::vector<float> cost(static_cast<std::size_t>(steps)), lambdas(cost.size());
+    std::vector<int> samples(cost.size());
     for (int i = range.start; i < range.end; ++i) {
       const Pixel& px = pixels[static_cast<std::size_t>(i)];
       const float denom = nx * px.ray.x() + ny * px.ray.y();
       if (std::fabs(denom) < 1e-9f) continue;
-      int best = -1;
       for (int k = 0; k < steps; ++k) {
         const float offset = static_cast<float>((k - half) * options.sweep_step_m);
-        const float lambda = (static_cast<float>(d0) + offset - along_origin) / denom;
-        float c = std::numeric_limits<float>::infinity();
-        if (lambda > 0.0f) {
-          const Eigen::Vector3f X = ref.C + lambda * px.ray;
-          float total = 0.0f;
-          int samples = 0;
-          for (const View& view : views) {
-            float u = 0, v = 0;
-            if (!ProjectInto(camera, view, X, &u, &v)) continue;
-            const float e = Bilinear(view.grey, u, v) - px.grey;
-            total += std::min(e * e, cap2);
-            ++samples;
+        lambdas[static_cast<std::size_t>(k)] =
+            (static_cast<float>(d0) + offset - along_origin) / denom;
+      }
+      std::fill(cost.begin(), cost.end(), 0.0f);
+      std::fill(samples.begin(), samples.end(), 0);
+      for (const View& view : views) {
+        // The ray in this view's frame: a + lambda b.
+        const Eigen::Vector3f a = view.Rt * (ref.C - view.C), b = view.Rt * px.ray;
+        const float w1 = static_cast<float>(view.grey.cols - 1),
+                    h1 = static_cast<float>(view.grey.rows - 1);
+        for (int k = 0; k < steps; ++k) {
+          const float lambda = lambdas[static_cast<std::size_t>(k)];
+          if (!(lambda > 0.0f)) continue;
+          const Eigen::Vector3f pc = a + lambda * b;
+          if (!(pc.z() > 1e-6f)) continue;
+          float u = 0, v = 0;
+          if (distorted) {
+            if (!ProjectInto(camera, view, ref.C + lambda * px.ray, &u, &v)) continue;
+          } else {
+            u = fx * pc.x() / pc.z() + cx;
+            v = fy * pc.y() / pc.z() + cy;
+            if (!(u >= 0.0f && v >= 0.0f && u < w1 && v < h1)) continue;
           }
-          if (2 * samples >= static_cast<int>(views.size())) c = total / static_cast<float>(samples);
+          const float e = Bilinear(view.grey, u, v) - px.grey;
+          cost[static_cast<std::size_t>(k)] += std::min(e * e, cap2);
+          ++samples[static_cast<std::size_t>(k)];
         }
-        cost[static_cast<std::size_t>(k)] = c;
-        if (std::isfinite(c) && (best < 0 || c < cost[static_cast<std::size_t>(best)])) best = k;
+      }
+      int best = -1;
+      for (int k = 0; k < steps; ++k) {
+        const auto kk = static_cast<std::size_t>(k);
+        cost[kk] = 2 * samples[kk] >= static_cast<int>(views.size())
+                       ? cost[kk] / static_cast<float>(samples[kk])
+                       : std::numeric_limits<float>::infinity();
+        if (std::isfinite(cost[kk]) && (best < 0 || cost[kk] < cost[static_cast<std::size_t>(best)]))
+          best = k;
       }
       if (best <= 0 || best >= steps - 1) continue;  // none, or at the end of the sweep
       // Distinct: every offset more than 3 steps away costs clearly more (not an edge along the
