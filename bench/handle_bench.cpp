@@ -184,6 +184,9 @@ void RunOnScan(benchmark::State& state, const HandleOptions& options, bool views
   }
   state.counters["found"] = r.found() ? 1 : 0;
   state.counters["door_ms"] = r.timings.door_ms;
+  state.counters["mean_shift_ms"] = r.timings.mean_shift_ms;
+  state.counters["components_ms"] = r.timings.components_ms;
+  state.counters["box_ms"] = r.timings.box_ms;
   state.counters["view_refined"] = r.confidence.door_views.refined ? 1 : 0;
   if (f.scan.gt.handle)
     state.counters["normal_err_deg"] =

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <climits>
+#include <cstdint>
 #include <cmath>
 #include <iterator>
 #include <random>
@@ -173,13 +174,38 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
   std::vector<float> residuals;
   int previous_count = -1;
   double previous_threshold = -1.0;
+  // The refinements visit only the candidates: the points within t + margin of a reference line.
+  // While the current line stays within `margin` of the reference over every point (|dn| P +
+  // |dn . o - dd| < margin, P the points' largest distance from o), no other point can be within
+  // the threshold (<= t) of it, so the inliers, and their summation order, are those of a pass over
+  // all points; otherwise the candidates are gathered again around the current line.
+  const double margin = 2.0 * t;
+  const double ox = x(0), oy = y(0);
+  double reach = 0.0;  // P
+  for (std::size_t i = 0; i < n; ++i)
+    reach = std::max(reach, std::hypot(static_cast<double>(x(i)) - ox, static_cast<double>(y(i)) - oy));
+  std::vector<std::uint32_t> candidates;
+  double ref_nx = 0.0, ref_ny = 0.0, ref_d = 0.0;
+  auto gather = [&]() {
+    ref_nx = nx;
+    ref_ny = ny;
+    ref_d = d;
+    candidates.clear();
+    for (std::size_t i = 0; i < n; ++i)
+      if (std::fabs(nx * x(i) + ny * y(i) - d) < t + margin)
+        candidates.push_back(static_cast<std::uint32_t>(i));
+  };
+  gather();
   for (int r = 0; r < options.refine_iterations; ++r) {
     if (r > 0 && options.refine_sigmas > 0)
       threshold = std::clamp(options.refine_sigmas * sigma, 0.1 * t, static_cast<double>(t));
+    const double dnx = nx - ref_nx, dny = ny - ref_ny;
+    if (std::hypot(dnx, dny) * reach + std::fabs(dnx * ox + dny * oy - (d - ref_d)) >= margin)
+      gather();
     Eigen::Vector2d sum = Eigen::Vector2d::Zero();
     Eigen::Matrix2d sum_sq = Eigen::Matrix2d::Zero();
     int count = 0;
-    for (std::size_t i = 0; i < n; ++i) {
+    for (const std::uint32_t i : candidates) {
       if (std::fabs(nx * x(i) + ny * y(i) - d) >= threshold) continue;
       const Eigen::Vector2d p(x(i), y(i));
       sum += p;
@@ -196,7 +222,8 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     const Eigen::Matrix2d M = sum_sq / count - mean * mean.transpose();  // eq. 2.9
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(M);
     const Eigen::Vector2d normal = eig.eigenvectors().col(0).normalized();  // smallest first
-    // The residual spread of this fit over (a sample of) the same inliers.
+    // The residual spread of this fit over (a sample of) the same inliers: every stride-th point,
+    // all of which within the threshold of the old line are candidates.
     const double old_nx = nx, old_ny = ny, old_d = d;
     nx = normal.x();
     ny = normal.y();
@@ -204,7 +231,8 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     d = normal.dot(mean);
     residuals.clear();
     const std::size_t stride = std::max<std::size_t>(1, n / 20000);
-    for (std::size_t i = 0; i < n; i += stride) {
+    for (const std::uint32_t i : candidates) {
+      if (i % stride != 0) continue;
       if (std::fabs(old_nx * x(i) + old_ny * y(i) - old_d) >= threshold) continue;
       residuals.push_back(static_cast<float>(std::fabs(nx * x(i) + ny * y(i) - d)));
     }
