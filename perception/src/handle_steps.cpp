@@ -181,24 +181,62 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
   // all points; otherwise the candidates are gathered again around the current line.
   const double margin = 2.0 * t;
   const double ox = x(0), oy = y(0);
-  double reach = 0.0;  // P
-  for (std::size_t i = 0; i < n; ++i)
-    reach = std::max(reach, std::hypot(static_cast<double>(x(i)) - ox, static_cast<double>(y(i)) - oy));
-  std::vector<std::uint32_t> candidates;
+  double reach2 = 0.0;  // P^2
+  for (std::size_t i = 0; i < n; ++i) {
+    const double ex = static_cast<double>(x(i)) - ox, ey = static_cast<double>(y(i)) - oy;
+    reach2 = std::max(reach2, ex * ex + ey * ey);
+  }
+  const double reach = std::sqrt(reach2);
+  // The residual spread is taken on every stride-th point; `sampled` are those candidates.
+  const std::size_t stride = std::max<std::size_t>(1, n / 20000);
+  std::vector<std::uint32_t> candidates, sampled;
   double ref_nx = 0.0, ref_ny = 0.0, ref_d = 0.0;
   auto gather = [&]() {
     ref_nx = nx;
     ref_ny = ny;
     ref_d = d;
     candidates.clear();
-    for (std::size_t i = 0; i < n; ++i)
-      if (std::fabs(nx * x(i) + ny * y(i) - d) < t + margin)
-        candidates.push_back(static_cast<std::uint32_t>(i));
+    sampled.clear();
+    std::size_t next_sample = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const bool sample = i == next_sample;
+      if (sample) next_sample += stride;
+      if (std::fabs(nx * x(i) + ny * y(i) - d) >= t + margin) continue;
+      candidates.push_back(static_cast<std::uint32_t>(i));
+      if (sample) sampled.push_back(static_cast<std::uint32_t>(i));
+    }
   };
   gather();
+  // The robust sigma of the latest residuals is taken (nth_element, most of a refinement's cost)
+  // only when it is needed: when the next threshold is clamped to t or t / 10, counting the
+  // residuals on either side of the clamp's bound decides it.
+  bool sigma_pending = false;
+  auto exact_sigma = [&]() {
+    if (sigma_pending) {
+      auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
+      std::nth_element(residuals.begin(), mid, residuals.end());
+      sigma = 1.4826 * *mid;
+      sigma_pending = false;
+    }
+    return sigma;
+  };
+  auto next_threshold = [&]() {
+    const double td = t;
+    if (sigma_pending) {
+      const std::size_t half = residuals.size() / 2;  // the median is residuals[half] sorted
+      std::size_t not_high = 0, low = 0;
+      for (const float e : residuals) {
+        const double v = options.refine_sigmas * (1.4826 * static_cast<double>(e));
+        not_high += v < td ? 1 : 0;
+        low += v <= 0.1 * td ? 1 : 0;
+      }
+      if (not_high <= half) return td;
+      if (low >= half + 1) return 0.1 * td;
+    }
+    return std::clamp(options.refine_sigmas * exact_sigma(), 0.1 * td, td);
+  };
   for (int r = 0; r < options.refine_iterations; ++r) {
-    if (r > 0 && options.refine_sigmas > 0)
-      threshold = std::clamp(options.refine_sigmas * sigma, 0.1 * t, static_cast<double>(t));
+    if (r > 0 && options.refine_sigmas > 0) threshold = next_threshold();
     const double dnx = nx - ref_nx, dny = ny - ref_ny;
     if (std::hypot(dnx, dny) * reach + std::fabs(dnx * ox + dny * oy - (d - ref_d)) >= margin)
       gather();
@@ -230,18 +268,13 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     centroid = mean;
     d = normal.dot(mean);
     residuals.clear();
-    const std::size_t stride = std::max<std::size_t>(1, n / 20000);
-    for (const std::uint32_t i : candidates) {
-      if (i % stride != 0) continue;
+    for (const std::uint32_t i : sampled) {
       if (std::fabs(old_nx * x(i) + old_ny * y(i) - old_d) >= threshold) continue;
       residuals.push_back(static_cast<float>(std::fabs(nx * x(i) + ny * y(i) - d)));
     }
-    if (!residuals.empty()) {
-      auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
-      std::nth_element(residuals.begin(), mid, residuals.end());
-      sigma = 1.4826 * *mid;
-    }
+    sigma_pending = !residuals.empty();
   }
+  exact_sigma();
   line->normal = Eigen::Vector2d(nx, ny);
   line->point_m = centroid;
   line->n_inliers =
