@@ -51,6 +51,15 @@ const Fixture& Get() {
   return f;
 }
 
+// The last result's status and per-step wall times as counters.
+void ReportSteps(benchmark::State& state, const HandleResult& r) {
+  state.counters["found"] = r.found() ? 1 : 0;
+  state.counters["door_ms"] = r.timings.door_ms;
+  state.counters["mean_shift_ms"] = r.timings.mean_shift_ms;
+  state.counters["components_ms"] = r.timings.components_ms;
+  state.counters["box_ms"] = r.timings.box_ms;
+}
+
 void BM_FindHandle_656x491(benchmark::State& state) {
   const Fixture& f = Get();
   HandleResult r;
@@ -58,11 +67,7 @@ void BM_FindHandle_656x491(benchmark::State& state) {
     r = FindHandle(f.points, f.camera);
     benchmark::DoNotOptimize(r.box);
   }
-  state.counters["found"] = r.found() ? 1 : 0;
-  state.counters["door_ms"] = r.timings.door_ms;
-  state.counters["mean_shift_ms"] = r.timings.mean_shift_ms;
-  state.counters["components_ms"] = r.timings.components_ms;
-  state.counters["box_ms"] = r.timings.box_ms;
+  ReportSteps(state, r);
 }
 BENCHMARK(BM_FindHandle_656x491)->Unit(benchmark::kMillisecond);
 
@@ -75,11 +80,7 @@ void BM_HandleFinderReused_656x491(benchmark::State& state) {
     finder.Find(f.points, f.camera, &r);
     benchmark::DoNotOptimize(r.box);
   }
-  state.counters["found"] = r.found() ? 1 : 0;
-  state.counters["door_ms"] = r.timings.door_ms;
-  state.counters["mean_shift_ms"] = r.timings.mean_shift_ms;
-  state.counters["components_ms"] = r.timings.components_ms;
-  state.counters["box_ms"] = r.timings.box_ms;
+  ReportSteps(state, r);
 }
 BENCHMARK(BM_HandleFinderReused_656x491)->Unit(benchmark::kMillisecond);
 
@@ -182,11 +183,7 @@ void RunOnScan(benchmark::State& state, const HandleOptions& options, bool views
     finder.Find(f.points, camera, &r, f.confidence, views ? &f.scan : nullptr);
     benchmark::DoNotOptimize(r.box);
   }
-  state.counters["found"] = r.found() ? 1 : 0;
-  state.counters["door_ms"] = r.timings.door_ms;
-  state.counters["mean_shift_ms"] = r.timings.mean_shift_ms;
-  state.counters["components_ms"] = r.timings.components_ms;
-  state.counters["box_ms"] = r.timings.box_ms;
+  ReportSteps(state, r);
   state.counters["view_refined"] = r.confidence.door_views.refined ? 1 : 0;
   if (f.scan.gt.handle)
     state.counters["normal_err_deg"] =
