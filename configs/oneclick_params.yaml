@@ -42,11 +42,14 @@ ellipsoid_weight: 1
 ellipsoid_min_sigma_fraction: 1
 max_feature_llr: 10
 background_window_px: 60
-# supporting plane (beyond the thesis; the dominant plane of bk2010): band (0 = off), max tilt
+# supporting plane (beyond the thesis; the dominant plane of bk2010): band (0 = off), max tilt,
+# RANSAC threshold, locally optimised RANSAC (0/1), object seed clipped below this share of its height
 support_inlier_m: 0.004
 support_max_tilt_deg: 45
 support_min_ring_share: 0.2
 support_fit_m: 0.0025
+support_lo_ransac: 1
+support_seed_clip_share: 0.5
 ellipsoid_support_feet: 0
 # distance metric learning (4.4, eqs. 4.12-4.17)
 dml_mu: 100

@@ -225,6 +225,9 @@ int RunSuite(const SuiteOptions& opt) {
                              {"seconds", r.total_seconds},
                              {"stage_seconds", stages}};
         if (!error.empty()) mj["error"] = error;
+        nlohmann::json history_px = nlohmann::json::array();
+        for (const OneClickIteration& h : r.history) history_px.push_back(h.object_px);
+        mj["history_px"] = history_px;  // object pixels after every iteration
         row[OneClickMethodName(methods[mi])] = mj;
         if (!opt.json) {
           std::cout << std::fixed << std::setprecision(3) << std::setw(8) << mj["f1"].get<double>()

@@ -30,12 +30,40 @@ constexpr float kHard = 1000.0f;
 }  // namespace
 
 Plane FitPlaneRansac(const std::vector<Eigen::Vector3d>& pts, double thr, std::uint32_t seed,
-                     const std::function<bool(const Plane&)>& accept) {
+                     const std::function<bool(const Plane&)>& accept, bool refine_each) {
   Plane best;
   if (pts.size() < 3) return best;
   std::mt19937 rng(seed);
   std::uniform_int_distribution<std::size_t> pick(0, pts.size() - 1);
   std::size_t best_in = 0;
+  auto count = [&](const Plane& h) {
+    std::size_t in = 0;
+    for (std::size_t i = 0; i < pts.size(); i += 3) in += std::abs(h.n.dot(pts[i]) + h.d) < thr;
+    return in;
+  };
+  // Least-squares plane of the counted points within thr of h, oriented like h (h when too few).
+  auto refit = [&](const Plane& h) {
+    Eigen::Vector3d m = Eigen::Vector3d::Zero();
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < pts.size(); i += 3) {
+      if (std::abs(h.n.dot(pts[i]) + h.d) < thr) {
+        m += pts[i];
+        ++k;
+      }
+    }
+    if (k < 3) return h;
+    m /= static_cast<double>(k);
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (std::size_t i = 0; i < pts.size(); i += 3) {
+      if (std::abs(h.n.dot(pts[i]) + h.d) < thr) C += (pts[i] - m) * (pts[i] - m).transpose();
+    }
+    Plane r;
+    r.n = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvectors().col(0);
+    if (r.n.dot(h.n) < 0) r.n = -r.n;
+    r.d = -r.n.dot(m);
+    r.valid = true;
+    return r;
+  };
   for (int it = 0; it < 200; ++it) {
     const Eigen::Vector3d a = pts[pick(rng)], b = pts[pick(rng)], c = pts[pick(rng)];
     Plane h;
@@ -44,9 +72,12 @@ Plane FitPlaneRansac(const std::vector<Eigen::Vector3d>& pts, double thr, std::u
     h.n.normalize();
     h.d = -h.n.dot(a);
     h.valid = true;
+    // Locally optimised RANSAC (Chum, Matas and Kittler 2003): a hypothesis from three noisy
+    // points of a large plane is tilted, so acceptance tests that count its inliers (the
+    // support's share of the ring) judge its least-squares refit instead.
+    if (refine_each) h = refit(refit(h));
     if (accept && !accept(h)) continue;
-    std::size_t in = 0;
-    for (std::size_t i = 0; i < pts.size(); i += 3) in += std::abs(h.n.dot(pts[i]) + h.d) < thr;
+    const std::size_t in = count(h);
     if (in > best_in) {
       best_in = in;
       best = h;

@@ -37,9 +37,13 @@ struct Plane {
 
 /// RANSAC (200 hypotheses from three random points, inliers |n . p + d| < thr counted on every
 /// third point) and a least-squares refit on the inliers. `accept` (may be empty) rejects
-/// hypotheses (and the refit); valid = false when none was accepted.
+/// hypotheses (and the refit); valid = false when none was accepted. `refine_each`: every
+/// hypothesis is replaced by two least-squares refits on its inliers before `accept` and the
+/// count (locally optimised RANSAC), so a tilted three-point hypothesis of a large plane is judged
+/// as that plane.
 Plane FitPlaneRansac(const std::vector<Eigen::Vector3d>& pts, double thr, std::uint32_t seed,
-                     const std::function<bool(const Plane&)>& accept = {});
+                     const std::function<bool(const Plane&)>& accept = {},
+                     bool refine_each = false);
 
 /// Keeps the 8-connected components of `mask` (CV_8U) that contain a pixel of `anchor`.
 cv::Mat KeepAnchoredComponents(const cv::Mat& mask, const cv::Mat& anchor);

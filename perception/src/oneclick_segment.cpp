@@ -210,11 +210,12 @@ struct Ch4Scene {
 // The supporting plane (beyond the thesis; the dominant-plane label of Bjorkman and Kragic 2010):
 // CV_8U window mask (255) of the points within support_inlier_m of the plane or below it, inside
 // the outer sphere and outside the object seed; empty when support_inlier_m = 0 or no plane was
-// accepted. The plane: RANSAC on the smoothed points inside the outer sphere outside the object
-// seed; accepted only if its normal is within support_max_tilt_deg of the base frame's +z, the
-// seed point lies more than support_inlier_m above it (so the clicked face never is the support)
-// and at least support_min_ring_share of the background ring's points lie within support_fit_m of
-// it. *plane_out (may be null) gets it, oriented with the seed on the positive side.
+// accepted. The plane: RANSAC (locally optimised with support_lo_ransac) on the smoothed points
+// inside the outer sphere outside the object seed; accepted only if its normal is within
+// support_max_tilt_deg of the base frame's +z, the seed point lies more than support_inlier_m
+// above it (so the clicked face never is the support) and at least support_min_ring_share of the
+// background ring's points lie within support_fit_m of it. *plane_out (may be null) gets it,
+// oriented with the seed on the positive side.
 cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
                     oneclick_detail::Plane* plane_out) {
   if (!(o.support_inlier_m > 0)) return cv::Mat();
@@ -258,7 +259,8 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
     return static_cast<double>(in_ring) >=
            o.support_min_ring_share * static_cast<double>(ring_pts.size());
   };
-  oneclick_detail::Plane plane = oneclick_detail::FitPlaneRansac(pts, fit, 7331u, accept);
+  oneclick_detail::Plane plane =
+      oneclick_detail::FitPlaneRansac(pts, fit, 7331u, accept, o.support_lo_ransac != 0);
   if (!plane.valid) return cv::Mat();
   if (plane.n.dot(seed) + plane.d < 0) {
     plane.n = -plane.n;
@@ -737,7 +739,31 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   Ch4Scene s;
   s.w = &w;
   oneclick_detail::Plane support_plane;
-  const cv::Mat support = SupportMask(w, o, &support_plane);
+  cv::Mat support = SupportMask(w, o, &support_plane);
+  // support_seed_clip_share > 0: the object seed without its points less than
+  // min(support_inlier_m, share x the seed's height) above the support (the sphere around the top
+  // of an object lower than object_seed_radius_m holds a disk of the table, which the first
+  // models would learn as the object); they stay free pixels. Kept whole when nothing of it
+  // connected to the seed pixel is left.
+  cv::Mat object_seed = w.object_seed;
+  if (!support.empty() && o.support_seed_clip_share > 0) {
+    const double seed_h = support_plane.n.dot(w.seed_camera_m) + support_plane.d;
+    const double clip_m = std::min(o.support_inlier_m, o.support_seed_clip_share * seed_h);
+    cv::Mat high(support.size(), CV_8U, cv::Scalar(0));
+    for (int y = 0; y < high.rows; ++y) {
+      const cv::Vec3f* p = w.points_camera.ptr<cv::Vec3f>(y);
+      std::uint8_t* m = high.ptr<std::uint8_t>(y);
+      for (int x = 0; x < high.cols; ++x) {
+        if (!std::isfinite(p[x][2])) continue;
+        const Eigen::Vector3d q(p[x][0], p[x][1], p[x][2]);
+        if (support_plane.n.dot(q) + support_plane.d >= clip_m) m[x] = 255;
+      }
+    }
+    cv::Mat anchor(high.size(), CV_8U, cv::Scalar(0));
+    cv::circle(anchor, w.seed_px, 2, cv::Scalar(255), -1);
+    const cv::Mat kept = oneclick_detail::KeepAnchoredComponents(w.object_seed & high, anchor);
+    if (cv::countNonZero(kept) > 0) object_seed = kept;
+  }
   const cv::Mat never = NeverObject(w, support);
   if (o.support_inlier_m > 0) {
     r.timings_s.emplace_back("support_plane", Since(t0));
@@ -768,7 +794,7 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   ComputeBins(&s);
   PrecomputeEdges(&s, never);
   r.timings_s.emplace_back("edge_features", Since(t0));
-  cv::Mat obj = w.object_seed.clone();
+  cv::Mat obj = object_seed.clone();
   // The first background models: the ring and the supporting plane's band (known before any cut).
   cv::Mat bg = w.background_seed.clone();
   if (!support.empty()) bg |= support;
@@ -780,7 +806,7 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   std::array<Eigen::Matrix4d, 3> last_metrics{};
   double t_models = 0, t_dml = 0, t_cut = 0;
   std::vector<cv::Mat> masks;  // after every iteration
-  const int seed_px = cv::countNonZero(w.object_seed);
+  const int seed_px = cv::countNonZero(object_seed);
   r.outcome = OneClickOutcome::kIterationLimit;
   for (int it = 1; it <= o.max_iterations; ++it) {
     const auto t_it = Clock::now();
@@ -836,16 +862,16 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     h.dml_loss = metric.dml.objective;
     t1 = Clock::now();
     Ch4Cut cut = CutCh4(s, models, metric, never, hard_object, o, &graph, &solver);
-    cv::Mat mask = oneclick_detail::KeepAnchoredComponents(cut.mask, w.object_seed);
+    cv::Mat mask = oneclick_detail::KeepAnchoredComponents(cut.mask, object_seed);
     // Collapse (figure 4.11): the cut dropped the object seed. Recover by re-cutting with the
     // object seed as a hard constraint (kept for the remaining iterations).
-    const int kept_seed = cv::countNonZero(mask & w.object_seed);
+    const int kept_seed = cv::countNonZero(mask & object_seed);
     if (kept_seed < o.collapse_fraction * seed_px) {
       r.collapse_detected = true;
       h.event = "collapse";
-      hard_object = w.object_seed;
+      hard_object = object_seed;
       cut = CutCh4(s, models, metric, never, hard_object, o, &graph, &solver);
-      mask = oneclick_detail::KeepAnchoredComponents(cut.mask, w.object_seed);
+      mask = oneclick_detail::KeepAnchoredComponents(cut.mask, object_seed);
       h.event += cv::countNonZero(mask) > 0 ? ", recovered (object seed hard)" : ", not recovered";
     }
     t_cut += Since(t1);
@@ -1051,6 +1077,10 @@ bool OneClickOptions::IsValid(std::string* error) const {
         "support_inlier_m must be >= 0, support_max_tilt_deg in [0, 90], support_min_ring_share "
         "in [0, 1], support_fit_m > 0");
   }
+  if ((support_lo_ransac != 0 && support_lo_ransac != 1) ||
+      !(support_seed_clip_share >= 0 && support_seed_clip_share <= 1)) {
+    return fail("support_lo_ransac must be 0 or 1, support_seed_clip_share in [0, 1]");
+  }
   if (dml_max_triplets < 10) return fail("dml_max_triplets must be >= 10");
   if (!(dml_background_share >= 0 && dml_background_share <= 0.9)) {
     return fail("dml_background_share must be in [0, 0.9]");
@@ -1111,6 +1141,8 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"support_max_tilt_deg", &o.support_max_tilt_deg, nullptr, nullptr},
       {"support_min_ring_share", &o.support_min_ring_share, nullptr, nullptr},
       {"support_fit_m", &o.support_fit_m, nullptr, nullptr},
+      {"support_lo_ransac", nullptr, &o.support_lo_ransac, nullptr},
+      {"support_seed_clip_share", &o.support_seed_clip_share, nullptr, nullptr},
       {"ellipsoid_support_feet", nullptr, &o.ellipsoid_support_feet, nullptr},
       {"dml_mu", &o.dml.mu, nullptr, nullptr},
       {"dml_eta", &o.dml.eta, nullptr, nullptr},

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "oneclick_internal.hpp"
 #include "oneclick_models.hpp"
 
 namespace armeye {
@@ -253,6 +254,87 @@ TEST(SegmentAtPixel, NeverTakesTheClickedSurfaceOrAPlaneAboveTheSeedForTheSuppor
   // Base z pointing down (the identity pose here): no plane has the seed above it.
   s.in.T_base_camera = Eigen::Isometry3d::Identity();
   EXPECT_EQ(SegmentAtPixel(s.in, 120, 85, o).support_plane_base.squaredNorm(), 0.0);
+}
+
+// A pen (a capsule of 5 mm radius, 13 cm long) lying on the test table, 1 mm per pixel: the
+// object seed's sphere (2.5 cm) around its top holds a disk of the table.
+Scene PenOnTheTable() {
+  Scene s;
+  const int w = 320, h = 240;
+  s.in.camera.width = w;
+  s.in.camera.height = h;
+  s.in.camera.fx = s.in.camera.fy = 800;
+  s.in.camera.cx = w / 2.0 - 0.5;
+  s.in.camera.cy = h / 2.0 - 0.5;
+  s.in.T_base_camera = CameraLookingDown();
+  s.in.image = cv::Mat(h, w, CV_8UC3);
+  s.in.depth_m = cv::Mat(h, w, CV_32F, cv::Scalar(0.8f));
+  s.truth = cv::Mat(h, w, CV_8U, cv::Scalar(0));
+  std::mt19937 rng(11);
+  std::normal_distribution<float> noise(0.0f, 3.0f);
+  const double r_m = 0.005, px_m = 0.8 / 800;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const float g = 120 + 25 * std::sin(x * 0.15f + 3 * std::sin(y * 0.05f));
+      cv::Vec3b c(cv::saturate_cast<uchar>(g * 0.6f + noise(rng)),
+                  cv::saturate_cast<uchar>(g * 0.8f + noise(rng)),
+                  cv::saturate_cast<uchar>(g + noise(rng)));
+      const double dy_m = (y - h / 2.0 + 0.5) * px_m;
+      if (std::abs(x - w / 2.0) < 65 && std::abs(dy_m) < r_m) {
+        // Depth of the cylinder's surface (the camera is 0.8 m above the table, the axis 5 mm).
+        s.in.depth_m.at<float>(y, x) =
+            static_cast<float>(0.8 - r_m - std::sqrt(r_m * r_m - dy_m * dy_m));
+        s.truth.at<std::uint8_t>(y, x) = 255;
+        c = cv::Vec3b(cv::saturate_cast<uchar>(60 + noise(rng)),
+                      cv::saturate_cast<uchar>(150 + noise(rng)),
+                      cv::saturate_cast<uchar>(50 + noise(rng)));
+      }
+      s.in.image.at<cv::Vec3b>(y, x) = c;
+    }
+  }
+  return s;
+}
+
+TEST(SegmentAtPixel, ClipsTheTableOutOfTheObjectSeedOfAFlatObject) {
+  const Scene s = PenOnTheTable();
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  o.support_lo_ransac = 1;
+  o.support_seed_clip_share = 0.5;
+  const OneClickResult clipped = SegmentAtPixel(s.in, 160, 120, o);
+  ASSERT_GT(clipped.support_plane_base.squaredNorm(), 0.0);
+  EXPECT_GT(F1(s.truth, clipped.mask), 0.8);
+  // The whole seed: the models learn its table disk as the object, and the region keeps some.
+  o.support_seed_clip_share = 0;
+  const OneClickResult whole = SegmentAtPixel(s.in, 160, 120, o);
+  EXPECT_GT(cv::countNonZero(whole.mask & ~s.truth), cv::countNonZero(clipped.mask & ~s.truth));
+}
+
+TEST(FitPlaneRansac, JudgesEveryHypothesisByItsRefitWhenLocallyOptimised) {
+  // A 30 cm square of the plane z = 0.8 m with 1.2 mm Gaussian noise, threshold 2.5 mm: a
+  // three-point hypothesis is tilted by the noise, its least-squares refits are not.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> at(-0.15, 0.15);
+  std::normal_distribution<double> noise(0.0, 0.0012);
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 6000; ++i) pts.emplace_back(at(rng), at(rng), 0.8 + noise(rng));
+  // The median tilt (degrees) of the hypotheses the accept test is shown.
+  auto median_tilt_deg = [&](bool refine_each) {
+    std::vector<double> tilt_deg;
+    auto accept = [&](const oneclick_detail::Plane& h) {
+      tilt_deg.push_back(std::acos(std::min(1.0, std::abs(h.n.z()))) * 180.0 / M_PI);
+      return true;
+    };
+    const oneclick_detail::Plane p =
+        oneclick_detail::FitPlaneRansac(pts, 0.0025, 7u, accept, refine_each);
+    EXPECT_TRUE(p.valid);
+    EXPECT_NEAR(std::abs(p.d), 0.8, 1e-3);
+    std::nth_element(tilt_deg.begin(), tilt_deg.begin() + tilt_deg.size() / 2, tilt_deg.end());
+    return tilt_deg[tilt_deg.size() / 2];
+  };
+  const double raw_deg = median_tilt_deg(false), lo_deg = median_tilt_deg(true);
+  EXPECT_GT(raw_deg, 0.5);
+  EXPECT_LT(lo_deg, 0.25 * raw_deg);
 }
 
 TEST(BinnedKde, SmoothsEveryDimensionWithTheGaussianKernel) {

@@ -116,6 +116,19 @@ struct OneClickOptions {
   /// RANSAC inlier threshold (at most support_inlier_m): tighter than the band, so no plane
   /// between the support and the top of a flat object (a 1 cm saucer) holds both.
   double support_fit_m = 0.0025;
+  /// 1: locally optimised RANSAC for the support (Chum, Matas and Kittler 2003): every
+  /// hypothesis is replaced by two least-squares refits on its inliers before the acceptance
+  /// test and the count, so a three-point hypothesis of the table tilted by the depth noise is
+  /// judged as the table; 0: the hypotheses as drawn. On by default (suite, docs/seg.md:
+  /// clutter-5 object 1 F1 0.60 -> 0.96, mean +0.003).
+  int support_lo_ransac = 1;
+  /// > 0: the object seed loses its points lower than min(support_inlier_m, this share of the
+  /// seed point's height) above the supporting plane (kept whole when nothing connected to the
+  /// seed pixel is left); they stay free pixels, only the first models do not learn them as the
+  /// object. The sphere around the top of an object lower than object_seed_radius_m (a pen lying
+  /// on the table, a rock half in the sand) holds a disk of the support. 0: the whole seed. 0.5
+  /// chosen on the suite (0.25 / 0.5 / 1 within 0.0003 F1; off -> 0.5: mean +0.013, docs/seg.md).
+  double support_seed_clip_share = 0.5;
   /// 1: the ellipsoid (4.3) is fitted to the region's points and their feet on the supporting
   /// plane (an object standing on it reaches down to it), so a region seeded on an object's top
   /// gets a model over its full height; 0: to the region's points alone (the thesis). Off: it
