@@ -51,6 +51,8 @@ support_fit_m: 0.0025
 support_lo_ransac: 1
 support_seed_clip_share: 0.5
 ellipsoid_support_feet: 0
+# pairwise (eq. 4.4): factor on the weight of concave-junction edges (1 = the thesis)
+concave_weight_scale: 0.5
 # distance metric learning (4.4, eqs. 4.12-4.17)
 dml_mu: 100
 dml_eta: 0.05

@@ -672,7 +672,8 @@ struct Ch4Cut {
   double energy = 0;
 };
 
-// One cut on the active box (eq. 4.1 with the pairwise term of eq. 4.4 and the learned metric),
+// One cut on the active box (eq. 4.1 with the pairwise term of eq. 4.4 and the learned metric,
+// concave-junction edges' weights times concave_weight_scale),
 // built straight into `graph` (reused across iterations) and solved from the previous cut's flow
 // (GridMaxFlow::Resolve: the same cut as a fresh solve); the mask comes back window-sized. The
 // energy is the max-flow value plus the unaries' common part min(cost_object, cost_background)
@@ -700,6 +701,8 @@ Ch4Cut CutCh4(const Ch4Scene& s, const Ch4Models& models, const Ch4Metric& metri
     L[static_cast<std::size_t>(a)] = sl.cast<float>();
   }
   const float inv_nu = static_cast<float>(1.0 / o.nu), inv_t = static_cast<float>(1.0 / o.T);
+  // Per JunctionType (convex, concave, undetermined): the factor on the edge weight.
+  const float type_scale[3] = {1.0f, static_cast<float>(o.concave_weight_scale), 1.0f};
   // Rows in parallel: each of an edge's two arcs is written by that edge alone.
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
     for (int y = rows.start; y < rows.end; ++y) {
@@ -711,8 +714,9 @@ Ch4Cut CutCh4(const Ch4Scene& s, const Ch4Models& models, const Ch4Metric& metri
           if (t == 255) continue;  // both ends hard background (or off the box): never cut
           const Eigen::Map<const Eigen::Vector4f> r(&s.edge_rho[e][0]);
           const float d2 = r.dot(L[t] * r);  // dist^2 of eq. 4.4 (eq. 4.9 squared)
-          g.AddSymmetric(i, 4 + c,
-                         std::exp(-d2 * inv_nu) / segment_detail::kEdgeLengthPx[c] * inv_t);
+          g.AddSymmetric(
+              i, 4 + c,
+              type_scale[t] * std::exp(-d2 * inv_nu) / segment_detail::kEdgeLengthPx[c] * inv_t);
         }
       }
     }
@@ -1081,6 +1085,9 @@ bool OneClickOptions::IsValid(std::string* error) const {
       !(support_seed_clip_share >= 0 && support_seed_clip_share <= 1)) {
     return fail("support_lo_ransac must be 0 or 1, support_seed_clip_share in [0, 1]");
   }
+  if (!(concave_weight_scale > 0 && concave_weight_scale <= 10)) {
+    return fail("concave_weight_scale must be in (0, 10]");
+  }
   if (dml_max_triplets < 10) return fail("dml_max_triplets must be >= 10");
   if (!(dml_background_share >= 0 && dml_background_share <= 0.9)) {
     return fail("dml_background_share must be in [0, 0.9]");
@@ -1144,6 +1151,7 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"support_lo_ransac", nullptr, &o.support_lo_ransac, nullptr},
       {"support_seed_clip_share", &o.support_seed_clip_share, nullptr, nullptr},
       {"ellipsoid_support_feet", nullptr, &o.ellipsoid_support_feet, nullptr},
+      {"concave_weight_scale", &o.concave_weight_scale, nullptr, nullptr},
       {"dml_mu", &o.dml.mu, nullptr, nullptr},
       {"dml_eta", &o.dml.eta, nullptr, nullptr},
       {"dml_iterations", nullptr, &o.dml.iterations, nullptr},

@@ -310,6 +310,23 @@ TEST(SegmentAtPixel, ClipsTheTableOutOfTheObjectSeedOfAFlatObject) {
   EXPECT_GT(cv::countNonZero(whole.mask & ~s.truth), cv::countNonZero(clipped.mask & ~s.truth));
 }
 
+TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
+  OneClickOptions o;
+  std::string error;
+  ASSERT_TRUE(o.IsValid(&error)) << error;
+  o.concave_weight_scale = 0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("concave_weight_scale"), std::string::npos);
+  o = OneClickOptions();
+  o.support_seed_clip_share = 1.5;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("support_seed_clip_share"), std::string::npos);
+  o = OneClickOptions();
+  o.support_lo_ransac = 2;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("support_lo_ransac"), std::string::npos);
+}
+
 TEST(FitPlaneRansac, JudgesEveryHypothesisByItsRefitWhenLocallyOptimised) {
   // A 30 cm square of the plane z = 0.8 m with 1.2 mm Gaussian noise, threshold 2.5 mm: a
   // three-point hypothesis is tilted by the noise, its least-squares refits are not.
