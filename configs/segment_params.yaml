@@ -58,3 +58,11 @@ plane_merge_rim_min_curvature: 0.001
 # the other (bend > plane_merge_min_bend); rims bending more than plane_merge_rim_min_bend first
 plane_merge_min_bend: 0
 plane_merge_rim_min_bend: 0.01
+# a seed floating higher than plane_merge_float_m, its ring (6-18 px around it) at least
+# plane_merge_front_ring_fraction above the table and plane_merge_front_min_share one other seed,
+# nearer the camera than that seed and rising less than plane_merge_front_max_rise_m above it,
+# joins that seed (a mug's handle in front of its body; 0 = off)
+plane_merge_float_m: 0.01
+plane_merge_front_ring_fraction: 0.85
+plane_merge_front_min_share: 0.2
+plane_merge_front_max_rise_m: 0.03

@@ -68,6 +68,10 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
       {"plane_merge_rim_min_curvature", &p.plane_merge_rim_min_curvature, nullptr, nullptr},
       {"plane_merge_min_bend", &p.plane_merge_min_bend, nullptr, nullptr},
       {"plane_merge_rim_min_bend", &p.plane_merge_rim_min_bend, nullptr, nullptr},
+      {"plane_merge_float_m", &p.plane_merge_float_m, nullptr, nullptr},
+      {"plane_merge_front_ring_fraction", &p.plane_merge_front_ring_fraction, nullptr, nullptr},
+      {"plane_merge_front_min_share", &p.plane_merge_front_min_share, nullptr, nullptr},
+      {"plane_merge_front_max_rise_m", &p.plane_merge_front_max_rise_m, nullptr, nullptr},
       {"plane_neck_min_core_px", nullptr, &p.plane_neck_min_core_px, nullptr},
       {"keep_seed_component", nullptr, nullptr, &p.keep_seed_component},
       {"pairwise_depth", nullptr, nullptr, &p.pairwise_depth},
@@ -181,6 +185,14 @@ bool SegmentParams::IsValid(std::string* error) const {
       !std::isfinite(plane_merge_min_bend)) {
     return fail(
         "plane_merge_rim_max_edge_fraction must be in [0, 1], the rim curvature and bends finite");
+  }
+  if (!(plane_merge_float_m >= 0 && plane_merge_float_m <= 1) ||
+      !(plane_merge_front_ring_fraction >= 0 && plane_merge_front_ring_fraction <= 1) ||
+      !(plane_merge_front_min_share >= 0 && plane_merge_front_min_share <= 1) ||
+      !std::isfinite(plane_merge_front_max_rise_m)) {
+    return fail(
+        "plane_merge_float_m must be in [0, 1] m, plane_merge_front_ring_fraction and "
+        "plane_merge_front_min_share in [0, 1], plane_merge_front_max_rise_m finite");
   }
   if (!(plane_merge_gap_px >= 1 && plane_merge_gap_px <= 50)) {
     return fail("plane_merge_gap_px must be in [1, 50]");

@@ -524,6 +524,96 @@ void MergeEnclosedSeeds(const cv::Mat& height_m, double gap_px, SeedResult* r) {
   r->objects = next;
 }
 
+// A seed A whose lowest pixels (the 5th percentile of its height above the dominant plane) stand
+// more than `min_float_m` above the plane rests on nothing seen in the image. When its ring (the
+// pixels between gap_px and 3 gap_px from it) is at least `min_ring_fraction` candidates (above
+// the support), the seed B holding most of the ring holds at least `min_share` of it, A is
+// nearer the camera than B's ring pixels (median depth) and rises less than `max_rise_m` above
+// them (median height), A is a part of B in front of it: a mug's handle before its body, split
+// off by the occlusion edge around it. It joins B. A box resting on another has the table behind
+// its upper outline (its ring is not candidates); an apple standing in a bowl rises above it.
+// Renumbers 1..N.
+void MergeFrontedSeeds(const cv::Mat& height_m, const cv::Mat& depth_m, const cv::Mat& candidates,
+                       double gap_px, double min_float_m, double min_ring_fraction,
+                       double min_share, double max_rise_m, SeedResult* r) {
+  const int n = r->objects;
+  if (n < 2 || min_float_m <= 0) return;
+  const cv::Rect all(0, 0, r->seeds.cols, r->seeds.rows);
+  const int g = static_cast<int>(std::ceil(gap_px));
+  const cv::Mat inner_kernel =
+      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * g + 1, 2 * g + 1));
+  const cv::Mat outer_kernel =
+      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(6 * g + 1, 6 * g + 1));
+  std::vector<int> into(static_cast<std::size_t>(n + 1), 0);  // A -> B
+  for (int a = 1; a <= n; ++a) {
+    const cv::Rect sa = cv::boundingRect(r->seeds == a);
+    const cv::Rect box =
+        cv::Rect(sa.x - 3 * g, sa.y - 3 * g, sa.width + 6 * g, sa.height + 6 * g) & all;
+    const cv::Mat seed_a = r->seeds(box) == a;
+    std::vector<float> h;
+    for (int y = 0; y < box.height; ++y) {
+      const std::uint8_t* m = seed_a.ptr<std::uint8_t>(y);
+      const float* hp = height_m.ptr<float>(box.y + y) + box.x;
+      for (int x = 0; x < box.width; ++x) {
+        if (m[x] && std::isfinite(hp[x])) h.push_back(hp[x]);
+      }
+    }
+    if (h.size() < 20) continue;
+    const auto low = h.begin() + static_cast<std::ptrdiff_t>(h.size() / 20);
+    std::nth_element(h.begin(), low, h.end());
+    const double h_low = *low;
+    cv::Mat inner, outer;
+    cv::dilate(seed_a, inner, inner_kernel);
+    cv::dilate(seed_a, outer, outer_kernel);
+    const cv::Mat ring = outer & ~inner;
+    const int ring_px = cv::countNonZero(ring);
+    if (!ring_px) continue;
+    const double cand_fraction =
+        cv::countNonZero(ring & candidates(box)) / static_cast<double>(ring_px);
+    std::vector<int> count(static_cast<std::size_t>(n + 1), 0);
+    for (int y = 0; y < box.height; ++y) {
+      const std::uint8_t* m = ring.ptr<std::uint8_t>(y);
+      const std::uint16_t* s = r->seeds.ptr<std::uint16_t>(box.y + y) + box.x;
+      for (int x = 0; x < box.width; ++x) {
+        if (m[x] && s[x] != 0 && s[x] != kBackgroundSeed) ++count[s[x]];
+      }
+    }
+    int b = 0;
+    for (int k = 1; k <= n; ++k) {
+      if (k != a && (!b || count[static_cast<std::size_t>(k)] > count[static_cast<std::size_t>(b)]))
+        b = k;
+    }
+    const float z_a = MaskedMedian(depth_m(box), seed_a);
+    const float z_b = MaskedMedian(depth_m(box), ring & (r->seeds(box) == b));
+    const float hm_a = MaskedMedian(height_m(box), seed_a);
+    const float hm_b = MaskedMedian(height_m(box), ring & (r->seeds(box) == b));
+    if (h_low > min_float_m && cand_fraction >= min_ring_fraction &&
+        count[static_cast<std::size_t>(b)] >= min_share * ring_px && z_a < z_b &&
+        hm_a < hm_b + max_rise_m && into[static_cast<std::size_t>(b)] != a)
+      into[static_cast<std::size_t>(a)] = b;
+  }
+  std::vector<std::uint16_t> remap(static_cast<std::size_t>(n + 1), 0);
+  int next = 0;
+  auto root = [&](int id) {
+    for (int hops = 0; into[static_cast<std::size_t>(id)] && hops <= n; ++hops)
+      id = into[static_cast<std::size_t>(id)];
+    return id;
+  };
+  for (int id = 1; id <= n; ++id) {
+    const int top = root(id);
+    if (!remap[static_cast<std::size_t>(top)])
+      remap[static_cast<std::size_t>(top)] = static_cast<std::uint16_t>(++next);
+    remap[static_cast<std::size_t>(id)] = remap[static_cast<std::size_t>(top)];
+  }
+  for (int y = 0; y < r->seeds.rows; ++y) {
+    std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
+    for (int x = 0; x < r->seeds.cols; ++x) {
+      if (s[x] != 0 && s[x] != kBackgroundSeed) s[x] = remap[s[x]];
+    }
+  }
+  r->objects = next;
+}
+
 // Holes of the split: a 4-connected component of unlabelled pixels (labels == 0, and regions of
 // labels 1..n-1 smaller than min_seed_px, which would seed nothing) that lies inside the image,
 // consists of candidates only (above the support) and borders exactly one region is cut out by
@@ -777,6 +867,9 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
                    params.plane_merge_min_bend, &r);
   if (params.plane_merge_max_edge_fraction > 0)
     MergeEnclosedSeeds(height_m, params.plane_merge_gap_px, &r);
+  MergeFrontedSeeds(height_m, depth_m, candidates, params.plane_merge_gap_px,
+                    params.plane_merge_float_m, params.plane_merge_front_ring_fraction,
+                    params.plane_merge_front_min_share, params.plane_merge_front_max_rise_m, &r);
   return r;
 }
 

@@ -189,6 +189,32 @@ TEST(DetectSeedsOnPlane, KeepsAnObjectStandingInsideAnotherApart) {
   EXPECT_NE(r.seeds.at<std::uint16_t>(115, 155), r.seeds.at<std::uint16_t>(82, 155));
 }
 
+// A 7 cm body with a bar 2 cm nearer the camera inside its outline (a mug's handle in front of
+// the mug): the depth step around the bar splits it off; it floats above the table, its ring is
+// the body, so it is a part of the body. A box beside a taller one (its ring mostly the table,
+// GivesTwoSeedsToTwoTouchingObjects) and a block rising 4 cm above the cup around it
+// (KeepsAnObjectStandingInsideAnotherApart) stay apart.
+TEST(DetectSeedsOnPlane, JoinsAPartInFrontOfItsBodyToTheBody) {
+  const PinholeCamera cam = SmallCamera();
+  const cv::Rect body(120, 70, 60, 70), bar(144, 85, 12, 35);
+  const cv::Mat depth = TableDepth(
+      cam,
+      [&](int x, int y) {
+        if (bar.contains({x, y})) return 0.09;
+        return body.contains({x, y}) ? 0.07 : 0.0;
+      },
+      7);
+  const SegmentParams p;
+  const Features f = Compute(cam, depth, p);
+  const SeedResult r = PlaneSeeds(cam, f, p);
+  ASSERT_EQ(r.objects, 1);
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(102, 150), 1);  // the bar's middle
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(102, 130), 1);  // the body beside it
+  SegmentParams off = p;
+  off.plane_merge_float_m = 0;
+  EXPECT_EQ(PlaneSeeds(cam, f, off).objects, 2);
+}
+
 TEST(DetectSeedsOnPlane, DropsSpecksSmallerThanTheMinimumSeed) {
   const PinholeCamera cam = SmallCamera();
   const cv::Rect speck(150, 100, 6, 6);  // 36 px, 2 cm high

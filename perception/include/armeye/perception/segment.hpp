@@ -117,6 +117,17 @@ struct SegmentParams {
   /// of two touching mugs stay apart once each joined its own outside; docs/seg.md).
   double plane_merge_min_bend = 0.0;
   double plane_merge_rim_min_bend = 0.01;
+  /// A seed whose lowest pixels (5th percentile of the height above the dominant plane) stand
+  /// higher than plane_merge_float_m, whose ring (gap to 3 gap px around it) is at least
+  /// plane_merge_front_ring_fraction candidates and which is nearer the camera than the seed
+  /// holding most of that ring joins that seed: a part in front of its body (a mug's handle).
+  /// plane_merge_float_m 0 = off.
+  double plane_merge_float_m = 0.01;
+  double plane_merge_front_ring_fraction = 0.85;
+  double plane_merge_front_min_share = 0.2;  ///< of the ring held by that seed
+  /// ... and whose median height exceeds that of the seed's ring pixels by less than this (an
+  /// apple standing in a bowl rises above it).
+  double plane_merge_front_max_rise_m = 0.03;
   /// Support-plane inliers farther than this from every candidate are hard background too
   /// (< 0 = off: background only by band_px, as kContours). Keeps the cut off shadows beside the
   /// objects; 5 px is the training half's best (4 px loses the objects' bases and, in the
