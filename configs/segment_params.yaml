@@ -45,6 +45,10 @@ plane_support_min_area_m2: 0.03
 plane_max_planes: 2
 plane_split_dilate_px: 2
 plane_background_gap_px: 5
+# the gap from the candidates grown by the pixels above this height (m) within the reach (px) and
+# connected to them (low rims; 0 = off: test boundary 3.23 -> 2.98 px at 0.002 / 6, train F1 -0.001)
+plane_background_low_height_m: 0
+plane_background_low_reach_px: 6
 # a candidate region whose mean depth confidence is lower seeds no object (ignored without a
 # confidence: ground-truth or RGB-D depth)
 seed_min_confidence: 0.93

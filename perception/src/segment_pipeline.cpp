@@ -59,6 +59,8 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
       {"plane_max_planes", nullptr, &p.plane_max_planes, nullptr},
       {"plane_split_dilate_px", &p.plane_split_dilate_px, nullptr, nullptr},
       {"plane_background_gap_px", &p.plane_background_gap_px, nullptr, nullptr},
+      {"plane_background_low_height_m", &p.plane_background_low_height_m, nullptr, nullptr},
+      {"plane_background_low_reach_px", &p.plane_background_low_reach_px, nullptr, nullptr},
       {"seed_min_confidence", &p.seed_min_confidence, nullptr, nullptr},
       {"plane_neck_ratio", &p.plane_neck_ratio, nullptr, nullptr},
       {"min_object_px", nullptr, &p.min_object_px, nullptr},
@@ -200,6 +202,12 @@ bool SegmentParams::IsValid(std::string* error) const {
   if (plane_neck_min_core_px < 1) return fail("plane_neck_min_core_px must be >= 1");
   if (!(seed_min_confidence >= 0 && seed_min_confidence <= 1)) {
     return fail("seed_min_confidence must be in [0, 1]");
+  }
+  if (!(plane_background_low_height_m >= 0 && plane_background_low_height_m <= 1) ||
+      !(plane_background_low_reach_px >= 0 && plane_background_low_reach_px <= 1000)) {
+    return fail(
+        "plane_background_low_height_m must be in [0, 1] m and plane_background_low_reach_px in "
+        "[0, 1000]");
   }
   if (!std::isfinite(plane_split_dilate_px) || !std::isfinite(plane_background_gap_px) ||
       plane_split_dilate_px > 50 || plane_background_gap_px > 1000) {

@@ -64,6 +64,28 @@ cv::Mat Dilated(const cv::Mat& mask, double radius_px) {
   return out;
 }
 
+// The pixels of `mask` (CV_8U) 8-connected to a pixel of `seed` (CV_8U, a subset of mask).
+cv::Mat ConnectedTo(const cv::Mat& mask, const cv::Mat& seed) {
+  cv::Mat cc;
+  const int nc = cv::connectedComponents(mask, cc, 8, CV_32S);
+  std::vector<std::uint8_t> touch(static_cast<std::size_t>(nc), 0);
+  for (int y = 0; y < mask.rows; ++y) {
+    const int* c = cc.ptr<int>(y);
+    const std::uint8_t* s = seed.ptr<std::uint8_t>(y);
+    for (int x = 0; x < mask.cols; ++x) {
+      if (s[x]) touch[static_cast<std::size_t>(c[x])] = 1;
+    }
+  }
+  touch[0] = 0;
+  cv::Mat out(mask.size(), CV_8U, cv::Scalar(0));
+  for (int y = 0; y < mask.rows; ++y) {
+    const int* c = cc.ptr<int>(y);
+    std::uint8_t* o = out.ptr<std::uint8_t>(y);
+    for (int x = 0; x < mask.cols; ++x) o[x] = touch[static_cast<std::size_t>(c[x])] ? 255 : 0;
+  }
+  return out;
+}
+
 // Regions (CV_32S labels 1..n-1, 0 = none) between min_seed_px and max_seed_fraction become
 // seeds 1..N, eroded by seed_erode_px; background = farther than band_px from every seed, plus
 // `extra_background` (optional CV_8U) where no seed is; seeds emptied by the erosion dropped.
@@ -852,6 +874,16 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
   if (params.plane_background_gap_px >= 0) {
     cv::Mat dist;
     cv::distanceTransform(candidates == 0, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+    if (params.plane_background_low_height_m > 0) {
+      // The objects' low rims: pixels higher than plane_background_low_height_m within
+      // plane_background_low_reach_px of the candidates and 8-connected to them; the gap is
+      // measured from them.
+      const cv::Mat low = (height_m > params.plane_background_low_height_m) &
+                          (dist <= params.plane_background_low_reach_px);
+      dist.release();
+      cv::distanceTransform(ConnectedTo(low | candidates, candidates) == 0, dist, cv::DIST_L2,
+                            cv::DIST_MASK_PRECISE);
+    }
     extra = support & (dist > params.plane_background_gap_px);
   }
   int n = 0;

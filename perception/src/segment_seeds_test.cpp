@@ -215,6 +215,37 @@ TEST(DetectSeedsOnPlane, JoinsAPartInFrontOfItsBodyToTheBody) {
   EXPECT_EQ(PlaneSeeds(cam, f, off).objects, 2);
 }
 
+// A flat 12 mm object whose sides rise linearly over 30 px (a rock in sand): its outer 10 px are
+// below the 4 mm candidate margin, so the background gap (5 px), measured from the candidates,
+// makes the outer 5 px hard background. Measured from the pixels above 2 mm connected to the
+// candidates, the rim stays free (but for the corners, where the rim is narrower).
+TEST(DetectSeedsOnPlane, KeepsTheLowRimOfAFlatObjectFreeWhenTheGapStartsAtItsLowPixels) {
+  const PinholeCamera cam = SmallCamera();
+  const cv::Rect rock(115, 80, 90, 80);
+  const cv::Mat depth = TableDepth(
+      cam,
+      [&](int x, int y) {
+        if (!rock.contains({x, y})) return 0.0;
+        const int inside =
+            std::min({x - rock.x, rock.br().x - 1 - x, y - rock.y, rock.br().y - 1 - y});
+        return 0.012 * std::min(1.0, inside / 30.0);
+      },
+      9);
+  SegmentParams p;
+  const Features f = Compute(cam, depth, p);
+  const cv::Rect rim_inside(rock.x + 2, rock.y + 2, rock.width - 4, rock.height - 4);
+  const SeedResult off = PlaneSeeds(cam, f, p);
+  ASSERT_EQ(off.objects, 1);
+  const int hard_off = cv::countNonZero(off.seeds(rim_inside) == kBackgroundSeed);
+  EXPECT_GT(hard_off, 500);
+  p.plane_background_low_height_m = 0.002;
+  p.plane_background_low_reach_px = 8;
+  const SeedResult on = PlaneSeeds(cam, f, p);
+  ASSERT_EQ(on.objects, 1);
+  EXPECT_LT(cv::countNonZero(on.seeds(rim_inside) == kBackgroundSeed), hard_off / 10);
+  EXPECT_EQ(on.seeds.at<std::uint16_t>(20, 20), kBackgroundSeed);  // the table far away
+}
+
 TEST(DetectSeedsOnPlane, DropsSpecksSmallerThanTheMinimumSeed) {
   const PinholeCamera cam = SmallCamera();
   const cv::Rect speck(150, 100, 6, 6);  // 36 px, 2 cm high

@@ -133,6 +133,13 @@ struct SegmentParams {
   /// objects; 5 px is the training half's best (4 px loses the objects' bases and, in the
   /// synthetic boxes test, each box's outer 4 px; docs/seg.md).
   double plane_background_gap_px = 5.0;
+  /// The gap is measured from the candidates grown by the pixels higher than this above the plane
+  /// (metres) within plane_background_low_reach_px of them and connected to them: the low rims of
+  /// flat objects (rocks in sand) stay free. 0 = off (the default: on the suite's test half F1
+  /// 0.9397 -> 0.9442, boundary 3.23 -> 2.98 px at 0.002 / 6 px, but the training half's F1
+  /// 0.9562 -> 0.9551, precision 0.960 -> 0.956, its rocks-sand-1 bleeding; docs/seg.md).
+  double plane_background_low_height_m = 0.0;
+  double plane_background_low_reach_px = 6.0;
   /// A candidate region (after the split, before the size filter) whose mean depth confidence
   /// (SegmentInput::confidence; empty = 1 everywhere) is below this seeds no object: speckled or
   /// untextured depth standing off the plane (far table edges, shadow rims). 0 = off. 0.93 is the
