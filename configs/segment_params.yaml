@@ -45,6 +45,10 @@ plane_support_min_area_m2: 0.03
 plane_max_planes: 2
 plane_split_dilate_px: 2
 plane_background_gap_px: 5
+# the gap from the candidates grown by the pixels above this height (m) within the reach (px) and
+# connected to them (low rims; 0 = off: test boundary 3.23 -> 2.98 px at 0.002 / 6, train F1 -0.001)
+plane_background_low_height_m: 0
+plane_background_low_reach_px: 6
 # a candidate region whose mean depth confidence is lower seeds no object (ignored without a
 # confidence: ground-truth or RGB-D depth)
 seed_min_confidence: 0.93
@@ -58,3 +62,11 @@ plane_merge_rim_min_curvature: 0.001
 # the other (bend > plane_merge_min_bend); rims bending more than plane_merge_rim_min_bend first
 plane_merge_min_bend: 0
 plane_merge_rim_min_bend: 0.01
+# a seed floating higher than plane_merge_float_m, its ring (6-18 px around it) at least
+# plane_merge_front_ring_fraction above the table and plane_merge_front_min_share one other seed,
+# nearer the camera than that seed and rising less than plane_merge_front_max_rise_m above it,
+# joins that seed (a mug's handle in front of its body; 0 = off)
+plane_merge_float_m: 0.01
+plane_merge_front_ring_fraction: 0.85
+plane_merge_front_min_share: 0.2
+plane_merge_front_max_rise_m: 0.03

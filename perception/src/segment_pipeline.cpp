@@ -59,6 +59,8 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
       {"plane_max_planes", nullptr, &p.plane_max_planes, nullptr},
       {"plane_split_dilate_px", &p.plane_split_dilate_px, nullptr, nullptr},
       {"plane_background_gap_px", &p.plane_background_gap_px, nullptr, nullptr},
+      {"plane_background_low_height_m", &p.plane_background_low_height_m, nullptr, nullptr},
+      {"plane_background_low_reach_px", &p.plane_background_low_reach_px, nullptr, nullptr},
       {"seed_min_confidence", &p.seed_min_confidence, nullptr, nullptr},
       {"plane_neck_ratio", &p.plane_neck_ratio, nullptr, nullptr},
       {"min_object_px", nullptr, &p.min_object_px, nullptr},
@@ -68,6 +70,10 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
       {"plane_merge_rim_min_curvature", &p.plane_merge_rim_min_curvature, nullptr, nullptr},
       {"plane_merge_min_bend", &p.plane_merge_min_bend, nullptr, nullptr},
       {"plane_merge_rim_min_bend", &p.plane_merge_rim_min_bend, nullptr, nullptr},
+      {"plane_merge_float_m", &p.plane_merge_float_m, nullptr, nullptr},
+      {"plane_merge_front_ring_fraction", &p.plane_merge_front_ring_fraction, nullptr, nullptr},
+      {"plane_merge_front_min_share", &p.plane_merge_front_min_share, nullptr, nullptr},
+      {"plane_merge_front_max_rise_m", &p.plane_merge_front_max_rise_m, nullptr, nullptr},
       {"plane_neck_min_core_px", nullptr, &p.plane_neck_min_core_px, nullptr},
       {"keep_seed_component", nullptr, nullptr, &p.keep_seed_component},
       {"pairwise_depth", nullptr, nullptr, &p.pairwise_depth},
@@ -182,12 +188,26 @@ bool SegmentParams::IsValid(std::string* error) const {
     return fail(
         "plane_merge_rim_max_edge_fraction must be in [0, 1], the rim curvature and bends finite");
   }
+  if (!(plane_merge_float_m >= 0 && plane_merge_float_m <= 1) ||
+      !(plane_merge_front_ring_fraction >= 0 && plane_merge_front_ring_fraction <= 1) ||
+      !(plane_merge_front_min_share >= 0 && plane_merge_front_min_share <= 1) ||
+      !std::isfinite(plane_merge_front_max_rise_m)) {
+    return fail(
+        "plane_merge_float_m must be in [0, 1] m, plane_merge_front_ring_fraction and "
+        "plane_merge_front_min_share in [0, 1], plane_merge_front_max_rise_m finite");
+  }
   if (!(plane_merge_gap_px >= 1 && plane_merge_gap_px <= 50)) {
     return fail("plane_merge_gap_px must be in [1, 50]");
   }
   if (plane_neck_min_core_px < 1) return fail("plane_neck_min_core_px must be >= 1");
   if (!(seed_min_confidence >= 0 && seed_min_confidence <= 1)) {
     return fail("seed_min_confidence must be in [0, 1]");
+  }
+  if (!(plane_background_low_height_m >= 0 && plane_background_low_height_m <= 1) ||
+      !(plane_background_low_reach_px >= 0 && plane_background_low_reach_px <= 1000)) {
+    return fail(
+        "plane_background_low_height_m must be in [0, 1] m and plane_background_low_reach_px in "
+        "[0, 1000]");
   }
   if (!std::isfinite(plane_split_dilate_px) || !std::isfinite(plane_background_gap_px) ||
       plane_split_dilate_px > 50 || plane_background_gap_px > 1000) {

@@ -189,6 +189,63 @@ TEST(DetectSeedsOnPlane, KeepsAnObjectStandingInsideAnotherApart) {
   EXPECT_NE(r.seeds.at<std::uint16_t>(115, 155), r.seeds.at<std::uint16_t>(82, 155));
 }
 
+// A 7 cm body with a bar 2 cm nearer the camera inside its outline (a mug's handle in front of
+// the mug): the depth step around the bar splits it off; it floats above the table, its ring is
+// the body, so it is a part of the body. A box beside a taller one (its ring mostly the table,
+// GivesTwoSeedsToTwoTouchingObjects) and a block rising 4 cm above the cup around it
+// (KeepsAnObjectStandingInsideAnotherApart) stay apart.
+TEST(DetectSeedsOnPlane, JoinsAPartInFrontOfItsBodyToTheBody) {
+  const PinholeCamera cam = SmallCamera();
+  const cv::Rect body(120, 70, 60, 70), bar(144, 85, 12, 35);
+  const cv::Mat depth = TableDepth(
+      cam,
+      [&](int x, int y) {
+        if (bar.contains({x, y})) return 0.09;
+        return body.contains({x, y}) ? 0.07 : 0.0;
+      },
+      7);
+  const SegmentParams p;
+  const Features f = Compute(cam, depth, p);
+  const SeedResult r = PlaneSeeds(cam, f, p);
+  ASSERT_EQ(r.objects, 1);
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(102, 150), 1);  // the bar's middle
+  EXPECT_EQ(r.seeds.at<std::uint16_t>(102, 130), 1);  // the body beside it
+  SegmentParams off = p;
+  off.plane_merge_float_m = 0;
+  EXPECT_EQ(PlaneSeeds(cam, f, off).objects, 2);
+}
+
+// A flat 12 mm object whose sides rise linearly over 30 px (a rock in sand): its outer 10 px are
+// below the 4 mm candidate margin, so the background gap (5 px), measured from the candidates,
+// makes the outer 5 px hard background. Measured from the pixels above 2 mm connected to the
+// candidates, the rim stays free (but for the corners, where the rim is narrower).
+TEST(DetectSeedsOnPlane, KeepsTheLowRimOfAFlatObjectFreeWhenTheGapStartsAtItsLowPixels) {
+  const PinholeCamera cam = SmallCamera();
+  const cv::Rect rock(115, 80, 90, 80);
+  const cv::Mat depth = TableDepth(
+      cam,
+      [&](int x, int y) {
+        if (!rock.contains({x, y})) return 0.0;
+        const int inside =
+            std::min({x - rock.x, rock.br().x - 1 - x, y - rock.y, rock.br().y - 1 - y});
+        return 0.012 * std::min(1.0, inside / 30.0);
+      },
+      9);
+  SegmentParams p;
+  const Features f = Compute(cam, depth, p);
+  const cv::Rect rim_inside(rock.x + 2, rock.y + 2, rock.width - 4, rock.height - 4);
+  const SeedResult off = PlaneSeeds(cam, f, p);
+  ASSERT_EQ(off.objects, 1);
+  const int hard_off = cv::countNonZero(off.seeds(rim_inside) == kBackgroundSeed);
+  EXPECT_GT(hard_off, 500);
+  p.plane_background_low_height_m = 0.002;
+  p.plane_background_low_reach_px = 8;
+  const SeedResult on = PlaneSeeds(cam, f, p);
+  ASSERT_EQ(on.objects, 1);
+  EXPECT_LT(cv::countNonZero(on.seeds(rim_inside) == kBackgroundSeed), hard_off / 10);
+  EXPECT_EQ(on.seeds.at<std::uint16_t>(20, 20), kBackgroundSeed);  // the table far away
+}
+
 TEST(DetectSeedsOnPlane, DropsSpecksSmallerThanTheMinimumSeed) {
   const PinholeCamera cam = SmallCamera();
   const cv::Rect speck(150, 100, 6, 6);  // 36 px, 2 cm high
