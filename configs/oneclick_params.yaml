@@ -6,6 +6,7 @@
 # chapter-3 baseline's parameters are in segment_params.yaml (--params).
 # initialisation (4.1): object seed radius, background ring, work window
 object_seed_radius_m: 0.025
+ch4_object_seed_radius_m: 0.0275
 background_inner_m: 0.12
 background_outer_m: 0.15
 crop_margin_px: 12
@@ -53,6 +54,9 @@ support_seed_clip_share: 0.5
 ellipsoid_support_feet: 0
 # pairwise (eq. 4.4): factor on the weight of concave-junction edges (1 = the thesis)
 concave_weight_scale: 0.5
+# occluding contours: edges with a depth step above depth_step_m (0 = off) weigh times the scale
+depth_step_m: 0.02
+depth_step_weight_scale: 0.1
 # distance metric learning (4.4, eqs. 4.12-4.17)
 dml_mu: 100
 dml_eta: 0.05

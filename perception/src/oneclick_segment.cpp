@@ -48,7 +48,7 @@ float SeedDepth(const cv::Mat& depth_m, int u, int v) {
 // The work window and its seeds (4.1) with the features; `texture` = also the texture bank,
 // `sphere_only` = curvature only inside the outer sphere (chapter 4 uses nothing beyond it).
 oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const OneClickOptions& o,
-                                   bool texture, bool sphere_only,
+                                   double object_seed_radius_m, bool texture, bool sphere_only,
                                    std::vector<std::pair<std::string, double>>* t) {
   using oneclick_detail::Window;
   const SegmentParams fp = FeatureParams(o);
@@ -149,7 +149,7 @@ oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const O
       const cv::Vec3f p = raw.at<cv::Vec3f>(y, x);
       if (!std::isfinite(p[2])) continue;
       const double d = (Eigen::Vector3d(p[0], p[1], p[2]) - w.seed_camera_m).norm();
-      if (d <= o.object_seed_radius_m) {
+      if (d <= object_seed_radius_m) {
         w.object_seed.at<std::uint8_t>(y, x) = 255;
       } else if (d > o.background_outer_m) {
         w.outside.at<std::uint8_t>(y, x) = 255;
@@ -703,6 +703,10 @@ Ch4Cut CutCh4(const Ch4Scene& s, const Ch4Models& models, const Ch4Metric& metri
   const float inv_nu = static_cast<float>(1.0 / o.nu), inv_t = static_cast<float>(1.0 / o.T);
   // Per JunctionType (convex, concave, undetermined): the factor on the edge weight.
   const float type_scale[3] = {1.0f, static_cast<float>(o.concave_weight_scale), 1.0f};
+  // Depth steps (occluding contours): edges whose raw |z_i - z_j| exceeds depth_step_m.
+  const float depth_step_m = o.depth_step_m > 0 ? static_cast<float>(o.depth_step_m)
+                                                : std::numeric_limits<float>::infinity();
+  const auto depth_step_scale = static_cast<float>(o.depth_step_weight_scale);
   // Rows in parallel: each of an edge's two arcs is written by that edge alone.
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
     for (int y = rows.start; y < rows.end; ++y) {
@@ -714,9 +718,10 @@ Ch4Cut CutCh4(const Ch4Scene& s, const Ch4Models& models, const Ch4Metric& metri
           if (t == 255) continue;  // both ends hard background (or off the box): never cut
           const Eigen::Map<const Eigen::Vector4f> r(&s.edge_rho[e][0]);
           const float d2 = r.dot(L[t] * r);  // dist^2 of eq. 4.4 (eq. 4.9 squared)
-          g.AddSymmetric(
-              i, 4 + c,
-              type_scale[t] * std::exp(-d2 * inv_nu) / segment_detail::kEdgeLengthPx[c] * inv_t);
+          const float step = r[2] > depth_step_m ? depth_step_scale : 1.0f;  // r[2] = |z_i - z_j|
+          g.AddSymmetric(i, 4 + c,
+                         step * type_scale[t] * std::exp(-d2 * inv_nu) /
+                             segment_detail::kEdgeLengthPx[c] * inv_t);
         }
       }
     }
@@ -1050,6 +1055,9 @@ bool OneClickOptions::IsValid(std::string* error) const {
       !std::isfinite(background_outer_m)) {
     return fail("need object_seed_radius_m < background_inner_m < background_outer_m");
   }
+  if (!(ch4_object_seed_radius_m >= 0) || !(ch4_object_seed_radius_m < background_inner_m)) {
+    return fail("need 0 <= ch4_object_seed_radius_m < background_inner_m");
+  }
   if (!(crop_margin_px >= 0)) return fail("crop_margin_px must be >= 0");
   if (seed_search_px < 0 || seed_search_px > 100) return fail("seed_search_px must be in [0, 100]");
   if (!(T > 0) || !(nu > 0) || !std::isfinite(T) || !std::isfinite(nu)) {
@@ -1085,6 +1093,9 @@ bool OneClickOptions::IsValid(std::string* error) const {
       !(support_seed_clip_share >= 0 && support_seed_clip_share <= 1)) {
     return fail("support_lo_ransac must be 0 or 1, support_seed_clip_share in [0, 1]");
   }
+  if (!(depth_step_m >= 0) || !(depth_step_weight_scale > 0 && depth_step_weight_scale <= 1)) {
+    return fail("need depth_step_m >= 0 and depth_step_weight_scale in (0, 1]");
+  }
   if (!(concave_weight_scale > 0 && concave_weight_scale <= 10)) {
     return fail("concave_weight_scale must be in (0, 10]");
   }
@@ -1112,6 +1123,7 @@ namespace {
 std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
   return {
       {"object_seed_radius_m", &o.object_seed_radius_m, nullptr, nullptr},
+      {"ch4_object_seed_radius_m", &o.ch4_object_seed_radius_m, nullptr, nullptr},
       {"background_inner_m", &o.background_inner_m, nullptr, nullptr},
       {"background_outer_m", &o.background_outer_m, nullptr, nullptr},
       {"crop_margin_px", &o.crop_margin_px, nullptr, nullptr},
@@ -1152,6 +1164,8 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"support_seed_clip_share", &o.support_seed_clip_share, nullptr, nullptr},
       {"ellipsoid_support_feet", nullptr, &o.ellipsoid_support_feet, nullptr},
       {"concave_weight_scale", &o.concave_weight_scale, nullptr, nullptr},
+      {"depth_step_m", &o.depth_step_m, nullptr, nullptr},
+      {"depth_step_weight_scale", &o.depth_step_weight_scale, nullptr, nullptr},
       {"dml_mu", &o.dml.mu, nullptr, nullptr},
       {"dml_eta", &o.dml.eta, nullptr, nullptr},
       {"dml_iterations", nullptr, &o.dml.iterations, nullptr},
@@ -1193,8 +1207,11 @@ OneClickResult SegmentAtPixel(const SegmentInput& in, int u, int v, const OneCli
   OneClickResult r;
   r.method = o.method;
   r.seed_px = cv::Point(u, v);
-  const oneclick_detail::Window w = MakeWindow(in, u, v, o, o.method != OneClickMethod::kBk2010,
-                                               o.method == OneClickMethod::kChapter4, &r.timings_s);
+  const bool ch4 = o.method == OneClickMethod::kChapter4;
+  const double seed_radius_m =
+      ch4 && o.ch4_object_seed_radius_m > 0 ? o.ch4_object_seed_radius_m : o.object_seed_radius_m;
+  const oneclick_detail::Window w = MakeWindow(
+      in, u, v, o, seed_radius_m, o.method != OneClickMethod::kBk2010, ch4, &r.timings_s);
   r.window = w.rect;
   r.seed_depth_px = w.depth_px;
   r.seed_point_base_m = in.T_base_camera * w.seed_camera_m;

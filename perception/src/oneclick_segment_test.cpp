@@ -310,6 +310,55 @@ TEST(SegmentAtPixel, ClipsTheTableOutOfTheObjectSeedOfAFlatObject) {
   EXPECT_GT(cv::countNonZero(whole.mask & ~s.truth), cv::countNonZero(clipped.mask & ~s.truth));
 }
 
+TEST(SegmentAtPixel, GivesChapterFourItsOwnObjectSeedRadiusAndLeavesTheBaselinesTheShared) {
+  const Scene s = TableWithBox(false, 5);
+  OneClickOptions o;
+  o.support_inlier_m = 0;  // no plane: the seed sphere alone decides what the seed holds
+  o.max_iterations = 1;
+  o.ch4_object_seed_radius_m = 0;  // every method on the shared radius
+  o.depth_step_m = 0;              // the box's 5 cm edge would stop the cut at the top either way
+  OneClickOptions wide = o;
+  wide.object_seed_radius_m = 0.1;  // reaches the table round the box (5 cm below its top)
+  OneClickOptions own = o;
+  own.ch4_object_seed_radius_m = 0.1;
+  // Chapter 4 takes its own radius: the same cut as with the shared radius at that value, and
+  // not the cut of the shared default.
+  const cv::Mat ch4_own = SegmentAtPixel(s.in, 120, 85, own).mask;
+  EXPECT_EQ(cv::countNonZero(ch4_own != SegmentAtPixel(s.in, 120, 85, wide).mask), 0);
+  EXPECT_GT(cv::countNonZero(ch4_own != SegmentAtPixel(s.in, 120, 85, o).mask), 0);
+  // Bjorkman-Kragic keeps the shared radius.
+  o.method = own.method = wide.method = OneClickMethod::kBk2010;
+  const cv::Mat bk_own = SegmentAtPixel(s.in, 120, 85, own).mask;
+  EXPECT_EQ(cv::countNonZero(bk_own != SegmentAtPixel(s.in, 120, 85, o).mask), 0);
+  EXPECT_GT(cv::countNonZero(bk_own != SegmentAtPixel(s.in, 120, 85, wide).mask), 0);
+  own.ch4_object_seed_radius_m = 0.13;  // beyond the background ring's inner sphere
+  EXPECT_FALSE(own.IsValid(nullptr));
+}
+
+TEST(SegmentAtPixel, StopsAtTheDepthStepToATouchingObjectThatLooksTheSame) {
+  Scene s = TableWithBox(false, 6);
+  s.in.T_base_camera = CameraLookingDown();
+  // Two boxes painted like each other (and the table), side by side in the image: the clicked
+  // one 5 cm high, its neighbour 8 cm high, so their shared edge is a 3 cm depth step.
+  const cv::Rect clicked(100, 65, 40, 40), neighbour(140, 65, 24, 40);
+  PaintLikeTheTable(&s, cv::Rect(90, 60, 60, 50), 0.8f);
+  PaintLikeTheTable(&s, clicked, 0.75f);
+  PaintLikeTheTable(&s, neighbour, 0.72f);
+  s.truth.setTo(0);
+  s.truth(clicked).setTo(255);
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  o.nu = 0.3;  // a flat metric: the n-links barely see the depth feature, the neighbour joins
+  o.depth_step_m = 0;
+  const cv::Mat off = SegmentAtPixel(s.in, 120, 85, o).mask;
+  o.depth_step_m = 0.02;
+  const cv::Mat on = SegmentAtPixel(s.in, 120, 85, o).mask;
+  const int leak_off = cv::countNonZero(off(neighbour)), leak_on = cv::countNonZero(on(neighbour));
+  EXPECT_GT(leak_off, neighbour.area() / 2);
+  EXPECT_LT(leak_on, neighbour.area() / 10);
+  EXPECT_GT(F1(s.truth, on), 0.9);
+}
+
 TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
   OneClickOptions o;
   std::string error;

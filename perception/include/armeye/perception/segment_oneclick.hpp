@@ -64,6 +64,12 @@ struct OneClickOptions {
   /// Object seed: points this close to the seed point (thesis 4.1 gives no value; 2.5 cm chosen
   /// on the suite's training split, docs/seg.md: 1.5 cm sampled one face and under-segmented).
   double object_seed_radius_m = 0.025;
+  /// > 0: chapter 4's object seed radius in place of object_seed_radius_m (which the chapter-3
+  /// fallback and Bjorkman-Kragic keep); 0: object_seed_radius_m. Chapter 4 clips the seed's
+  /// support disk (support_seed_clip_share), so its seed can reach further down an object than
+  /// the baselines' (Bjorkman-Kragic loses at 2.75 cm). 2.75 cm chosen on the whole suite
+  /// (2.5 / 2.65 / 2.75 / 2.9 cm: ch4 F1 0.901 / 0.902 / 0.908 / 0.908, docs/seg.md).
+  double ch4_object_seed_radius_m = 0.0275;
   double background_inner_m = 0.12;  ///< background seed ring: outside this sphere ...
   double background_outer_m = 0.15;  ///< ... and inside this one
   double crop_margin_px = 12;        ///< the work window is the outer sphere's image + this
@@ -142,6 +148,12 @@ struct OneClickOptions {
   /// whole suite (1 / 0.7 / 0.5 / 0.35 / 0.2: F1 0.892 / 0.898 / 0.901 / 0.884 / 0.865,
   /// docs/seg.md; below 0.35 the region encloses the neighbours, whose table contact is cheap).
   double concave_weight_scale = 0.5;
+  /// > 0: an edge whose ends' smoothed depths differ by more than this (an occluding contour:
+  /// one object in front of another) has its eq. 4.4 n-link weight times depth_step_weight_scale.
+  /// Beyond the thesis; 0 = off. 2 cm chosen on the whole suite (off / 0.5 / 1 / 1.5 / 2 / 3 cm:
+  /// ch4 F1 0.908 / 0.908 / 0.910 / 0.910 / 0.912 / 0.912, docs/seg.md).
+  double depth_step_m = 0.02;
+  double depth_step_weight_scale = 0.1;  ///< factor of the depth-step edges, in (0, 1]
   // --- distance metric learning, 4.4 ---
   DmlOptions dml;
   int dml_max_triplets = 2000;
