@@ -479,6 +479,33 @@ float MaskedMedian(const cv::Mat& values, const cv::Mat& mask) {
   return *mid;
 }
 
+// Seeds joined along `into` (into[A] = B: A joins B; 0 = stays; chains followed to their end,
+// at most n hops, so a cycle cannot hang): every seed takes its chain's last seed's label, and
+// the labels are renumbered 1..N in order of first appearance.
+void JoinSeedsInto(const std::vector<int>& into, SeedResult* r) {
+  const int n = r->objects;
+  std::vector<std::uint16_t> remap(static_cast<std::size_t>(n + 1), 0);
+  int next = 0;
+  auto root = [&](int id) {
+    for (int hops = 0; into[static_cast<std::size_t>(id)] && hops <= n; ++hops)
+      id = into[static_cast<std::size_t>(id)];
+    return id;
+  };
+  for (int id = 1; id <= n; ++id) {
+    const int top = root(id);
+    if (!remap[static_cast<std::size_t>(top)])
+      remap[static_cast<std::size_t>(top)] = static_cast<std::uint16_t>(++next);
+    remap[static_cast<std::size_t>(id)] = remap[static_cast<std::size_t>(top)];
+  }
+  for (int y = 0; y < r->seeds.rows; ++y) {
+    std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
+    for (int x = 0; x < r->seeds.cols; ++x) {
+      if (s[x] != 0 && s[x] != kBackgroundSeed) s[x] = remap[s[x]];
+    }
+  }
+  r->objects = next;
+}
+
 // A seed A lying wholly inside another seed B once B is dilated by `gap_px` and its holes are
 // filled (B surrounds A up to the gaps the split leaves) and lower than its surroundings (median
 // height above the dominant plane below the median of B's pixels within 2 gap_px of A) is a floor
@@ -524,26 +551,7 @@ void MergeEnclosedSeeds(const cv::Mat& height_m, double gap_px, SeedResult* r) {
       if (h_a < h_b) into[static_cast<std::size_t>(a)] = b;
     }
   }
-  std::vector<std::uint16_t> remap(static_cast<std::size_t>(n + 1), 0);
-  int next = 0;
-  auto root = [&](int id) {
-    for (int hops = 0; into[static_cast<std::size_t>(id)] && hops <= n; ++hops)
-      id = into[static_cast<std::size_t>(id)];
-    return id;
-  };
-  for (int id = 1; id <= n; ++id) {
-    const int top = root(id);
-    if (!remap[static_cast<std::size_t>(top)])
-      remap[static_cast<std::size_t>(top)] = static_cast<std::uint16_t>(++next);
-    remap[static_cast<std::size_t>(id)] = remap[static_cast<std::size_t>(top)];
-  }
-  for (int y = 0; y < r->seeds.rows; ++y) {
-    std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
-    for (int x = 0; x < r->seeds.cols; ++x) {
-      if (s[x] != 0 && s[x] != kBackgroundSeed) s[x] = remap[s[x]];
-    }
-  }
-  r->objects = next;
+  JoinSeedsInto(into, r);
 }
 
 // A seed A whose lowest pixels (the 5th percentile of its height above the dominant plane) stand
@@ -614,26 +622,7 @@ void MergeFrontedSeeds(const cv::Mat& height_m, const cv::Mat& depth_m, const cv
         hm_a < hm_b + max_rise_m && into[static_cast<std::size_t>(b)] != a)
       into[static_cast<std::size_t>(a)] = b;
   }
-  std::vector<std::uint16_t> remap(static_cast<std::size_t>(n + 1), 0);
-  int next = 0;
-  auto root = [&](int id) {
-    for (int hops = 0; into[static_cast<std::size_t>(id)] && hops <= n; ++hops)
-      id = into[static_cast<std::size_t>(id)];
-    return id;
-  };
-  for (int id = 1; id <= n; ++id) {
-    const int top = root(id);
-    if (!remap[static_cast<std::size_t>(top)])
-      remap[static_cast<std::size_t>(top)] = static_cast<std::uint16_t>(++next);
-    remap[static_cast<std::size_t>(id)] = remap[static_cast<std::size_t>(top)];
-  }
-  for (int y = 0; y < r->seeds.rows; ++y) {
-    std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
-    for (int x = 0; x < r->seeds.cols; ++x) {
-      if (s[x] != 0 && s[x] != kBackgroundSeed) s[x] = remap[s[x]];
-    }
-  }
-  r->objects = next;
+  JoinSeedsInto(into, r);
 }
 
 // Holes of the split: a 4-connected component of unlabelled pixels (labels == 0, and regions of
