@@ -64,7 +64,7 @@ TEST(RefineDoorLineInViews, BringsALineThreeDegreesOffBackOntoTheDoorTheImagesSh
       RefineDoorLineInViews(d.points_base_m, d.scan, DoorViewOptions{}, &line);
   ASSERT_TRUE(info.refined);
   EXPECT_GE(info.n_points, DoorViewOptions{}.min_pixels);
-  EXPECT_EQ(info.n_views, 8);
+  EXPECT_EQ(info.n_views, DoorViewOptions{}.max_views);
   EXPECT_LT(AngleDeg(line.normal, Eigen::Vector2d::UnitX()), 0.2);
   EXPECT_GT(line.normal.x(), 0.0);  // the sign is kept
   EXPECT_NEAR(line.normal.dot(line.point_m) / line.normal.norm(), 0.5, 0.001);

@@ -117,9 +117,9 @@ struct DoorViewOptions {
   double min_gradient = 3.0;
   double band_m = 0.01;
   int contour_px = 24;
-  int max_pixels = 500;  ///< evenly strided subset of the qualifying pixels
+  int max_pixels = 300;  ///< evenly strided subset of the qualifying pixels
   int min_pixels = 100;  ///< fewer pixels, or points, or fewer than half as many inliers: no change
-  int max_views = 8;     ///< the other views compared, evenly spread over the scan
+  int max_views = 6;     ///< the other views compared, evenly spread over the scan
   /// The sweep: offsets within +-search_offset_m of step 1's plane in sweep_step_m steps, the
   /// minimum refined by a parabola; kept when every offset more than 3 steps away costs at least
   /// 1 / distinct_ratio times more.
