@@ -8,9 +8,9 @@
 #include <cmath>
 
 #include "../perception/src/handle_test_scene.hpp"
+#include "armeye/perception/depth.hpp"
 #include "armeye/perception/handle.hpp"
 #include "armeye/perception/handle_steps.hpp"
-#include "armeye/perception/depth.hpp"
 #include "armeye/sim/render.hpp"
 #include "armeye/sim/scene.hpp"
 
@@ -187,8 +187,8 @@ void RunOnScan(benchmark::State& state, const HandleOptions& options, bool views
   state.counters["view_refined"] = r.confidence.door_views.refined ? 1 : 0;
   if (f.scan.gt.handle)
     state.counters["normal_err_deg"] =
-        std::acos(std::min(
-            1.0, std::fabs(r.door_normal_base.dot(f.scan.gt.handle->box.axes.row(2).transpose())))) *
+        std::acos(std::min(1.0, std::fabs(r.door_normal_base.dot(
+                                    f.scan.gt.handle->box.axes.row(2).transpose())))) *
         180.0 / M_PI;
 }
 

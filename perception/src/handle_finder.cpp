@@ -285,14 +285,8 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
   if (have_line && views != nullptr && options.door_views.enabled) {
     result.confidence.door_views =
         RefineDoorLineInViews(points_base_m, *views, options.door_views, &line);
-    if (result.confidence.door_views.refined) {
-      const float rx = static_cast<float>(line.normal.x()), ry = static_cast<float>(line.normal.y());
-      const float rd = static_cast<float>(line.normal.dot(line.point_m));
-      const float t = static_cast<float>(options.door.inlier_threshold_m);
-      int inliers = 0;
-      for (const Eigen::Vector2f& q : *fit) inliers += std::fabs(rx * q.x() + ry * q.y() - rd) < t;
-      line.n_inliers = inliers;
-    }
+    if (result.confidence.door_views.refined)
+      line.n_inliers = CountDoorLineInliers(*fit, line, options.door.inlier_threshold_m);
   }
   const double inlier_fraction = have_line ? static_cast<double>(line.n_inliers) / n_fit : 0.0;
   result.confidence.door_inlier_fraction = inlier_fraction;

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <climits>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <iterator>
 #include <random>
 #include <sstream>
@@ -282,6 +282,14 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
   line->iterations = iterations;
   line->residual_sigma_m = sigma;
   return true;
+}
+
+int CountDoorLineInliers(const std::vector<Eigen::Vector2f>& points, const DoorLine& line,
+                         double threshold_m) {
+  const Eigen::Vector2d n = line.normal;
+  return CountInliers(points.data()->data(), points.size(), static_cast<float>(n.x()),
+                      static_cast<float>(n.y()), static_cast<float>(n.dot(line.point_m)),
+                      static_cast<float>(threshold_m));
 }
 
 // ---------------------------------------------------------------------------------------------

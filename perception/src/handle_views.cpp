@@ -1,5 +1,6 @@
-// Beyond the thesis: the door line of step 1 refined against the scan's images (direct plane
-// alignment of the door's high-gradient pixels; see DoorViewOptions).
+// Beyond the thesis: the door line of step 1 refined against the scan's images (each edge pixel
+// near the door placed in depth by a sweep of its own, the line refitted to those points; see
+// DoorViewOptions).
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -141,13 +142,13 @@ DoorViewRefinement RefineDoorLineInViews(const cv::Mat& points_base_m, const Sca
   const cv::Mat square = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
   cv::morphologyEx(proud, proud, cv::MORPH_OPEN, square);
   const int radius = (options.contour_px + stride - 1) / stride;
-  cv::dilate(proud, proud,
-             cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1)));
+  cv::dilate(
+      proud, proud,
+      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1)));
   band.setTo(0, proud);
   std::vector<Pixel> pixels;
   Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
-  const bool same_grid =
-      !camera.HasDistortion() && rows == ref.grey.rows && cols == ref.grey.cols;
+  const bool same_grid = !camera.HasDistortion() && rows == ref.grey.rows && cols == ref.grey.cols;
   for (int gy = 0; gy < grid_rows; ++gy) {
     const cv::Vec3f* row = points_base_m.ptr<cv::Vec3f>(gy * stride);
     const std::uint8_t* b = band.ptr<std::uint8_t>(gy);
@@ -185,10 +186,11 @@ DoorViewRefinement RefineDoorLineInViews(const cv::Mat& points_base_m, const Sca
   std::vector<View> views;
   const int n_views = std::min<int>(options.max_views, static_cast<int>(others.size()));
   for (int k = 0; k < n_views; ++k) {
-    const int pick = n_views == 1 ? static_cast<int>(others.size()) - 1
-                                  : static_cast<int>(std::lround(
-                                        k * (others.size() - 1.0) / (n_views - 1.0)));
-    View v = make_view(scan.frames[static_cast<std::size_t>(others[static_cast<std::size_t>(pick)])]);
+    const int pick =
+        n_views == 1 ? static_cast<int>(others.size()) - 1
+                     : static_cast<int>(std::lround(k * (others.size() - 1.0) / (n_views - 1.0)));
+    View v =
+        make_view(scan.frames[static_cast<std::size_t>(others[static_cast<std::size_t>(pick)])]);
     if (!v.grey.empty() && v.grey.size() == ref.grey.size()) views.push_back(std::move(v));
   }
   if (views.empty()) return info;
@@ -197,8 +199,8 @@ DoorViewRefinement RefineDoorLineInViews(const cv::Mat& points_base_m, const Sca
   // normal, where its ray meets the parallel plane) at which the other views agree best, kept when
   // that minimum is distinct.
   const float cap2 = static_cast<float>(options.residual_cap * options.residual_cap);
-  const int half = std::max(1, static_cast<int>(std::lround(options.search_offset_m /
-                                                            options.sweep_step_m)));
+  const int half =
+      std::max(1, static_cast<int>(std::lround(options.search_offset_m / options.sweep_step_m)));
   const int steps = 2 * half + 1;
   const float nx = static_cast<float>(n0.x()), ny = static_cast<float>(n0.y());
   const float along_origin = nx * ref.C.x() + ny * ref.C.y();
@@ -249,7 +251,8 @@ DoorViewRefinement RefineDoorLineInViews(const cv::Mat& points_base_m, const Sca
         cost[kk] = 2 * samples[kk] >= static_cast<int>(views.size())
                        ? cost[kk] / static_cast<float>(samples[kk])
                        : std::numeric_limits<float>::infinity();
-        if (std::isfinite(cost[kk]) && (best < 0 || cost[kk] < cost[static_cast<std::size_t>(best)]))
+        if (std::isfinite(cost[kk]) &&
+            (best < 0 || cost[kk] < cost[static_cast<std::size_t>(best)]))
           best = k;
       }
       if (best <= 0 || best >= steps - 1) continue;  // none, or at the end of the sweep
@@ -264,8 +267,8 @@ DoorViewRefinement RefineDoorLineInViews(const cv::Mat& points_base_m, const Sca
                   cp = cost[static_cast<std::size_t>(best + 1)];
       const float curvature = cm - 2.0f * c0 + cp;
       const float sub = curvature > 0.0f ? 0.5f * (cm - cp) / curvature : 0.0f;
-      const float offset = static_cast<float>((best - half + std::clamp(sub, -0.5f, 0.5f)) *
-                                              options.sweep_step_m);
+      const float offset =
+          static_cast<float>((best - half + std::clamp(sub, -0.5f, 0.5f)) * options.sweep_step_m);
       const float lambda = (static_cast<float>(d0) + offset - along_origin) / denom;
       const Eigen::Vector3f X = ref.C + lambda * px.ray;
       found[static_cast<std::size_t>(i)] = X.head<2>();
@@ -296,8 +299,7 @@ DoorViewRefinement RefineDoorLineInViews(const cv::Mat& points_base_m, const Sca
     return info;
   Eigen::Vector2d n = fit.normal.normalized();
   if (n.dot(n0) < 0.0) n = -n;
-  info.angle_change_deg =
-      std::atan2(n0.x() * n.y() - n0.y() * n.x(), n0.dot(n)) * 180.0 / M_PI;
+  info.angle_change_deg = std::atan2(n0.x() * n.y() - n0.y() * n.x(), n0.dot(n)) * 180.0 / M_PI;
   info.offset_change_m = n.dot(fit.point_m) - n.dot(centroid - (n0.dot(centroid) - d0) * n0);
   // The more precise of the two: exact depth (residual spread of a few hundredths of a
   // millimetre) keeps its line.

@@ -26,20 +26,28 @@ Eigen::Isometry3d LookingAlongX() {
   return T;
 }
 
-DoorViews MakeDoorViews(double texture_cell_m) {
+// The door: textured with 3 mm value noise.
+depth_testing::Patch DoorPatch() {
   depth_testing::Patch door;
   door.origin = Eigen::Vector3d(0.5, 0.0, 0.0);
   door.e1 = Eigen::Vector3d::UnitY();
   door.e2 = Eigen::Vector3d::UnitZ();
   door.half_u_m = 0.5;
   door.half_v_m = 0.5;
-  door.cell_m = texture_cell_m;
+  door.cell_m = 0.003;
   door.seed = 7;
+  return door;
+}
+
+// The door and `others` in front of it, rendered from the 9 poses.
+DoorViews MakeDoorViews(const std::vector<depth_testing::Patch>& others = {}) {
+  std::vector<depth_testing::Patch> patches = {DoorPatch()};
+  patches.insert(patches.end(), others.begin(), others.end());
   DoorViews d;
-  d.scan = depth_testing::RenderScan({door}, depth_testing::ThesisCamera(0.5),
+  d.scan = depth_testing::RenderScan(patches, depth_testing::ThesisCamera(0.5),
                                      depth_testing::LinePoses(9, 0.01, LookingAlongX()), 4);
-  d.points_base_m = DepthToPointsBase(d.scan.ref().gt_depth_m, d.scan.camera,
-                                      d.scan.ref().T_base_camera);
+  d.points_base_m =
+      DepthToPointsBase(d.scan.ref().gt_depth_m, d.scan.camera, d.scan.ref().T_base_camera);
   return d;
 }
 
@@ -58,7 +66,7 @@ DoorLine TiltedLine() {
 }
 
 TEST(RefineDoorLineInViews, BringsALineThreeDegreesOffBackOntoTheDoorTheImagesShow) {
-  const DoorViews d = MakeDoorViews(0.003);
+  const DoorViews d = MakeDoorViews();
   DoorLine line = TiltedLine();
   const DoorViewRefinement info =
       RefineDoorLineInViews(d.points_base_m, d.scan, DoorViewOptions{}, &line);
@@ -73,7 +81,7 @@ TEST(RefineDoorLineInViews, BringsALineThreeDegreesOffBackOntoTheDoorTheImagesSh
 }
 
 TEST(RefineDoorLineInViews, KeepsTheLineOfACloudMorePreciseThanTheImages) {
-  const DoorViews d = MakeDoorViews(0.003);
+  const DoorViews d = MakeDoorViews();
   DoorLine line = TiltedLine();
   line.residual_sigma_m = 0.00004;  // exact depth
   const DoorViewRefinement info =
@@ -87,7 +95,7 @@ TEST(RefineDoorLineInViews, KeepsTheLineOfACloudMorePreciseThanTheImages) {
 }
 
 TEST(RefineDoorLineInViews, KeepsStepOnesLineWhenTheDoorHasNoEdgesToMatch) {
-  DoorViews d = MakeDoorViews(0.003);
+  DoorViews d = MakeDoorViews();
   for (ScanFrame& f : d.scan.frames) f.image.setTo(128);
   DoorLine line = TiltedLine();
   const DoorLine before = line;
@@ -100,7 +108,7 @@ TEST(RefineDoorLineInViews, KeepsStepOnesLineWhenTheDoorHasNoEdgesToMatch) {
 }
 
 TEST(RefineDoorLineInViews, KeepsStepOnesLineWithoutOtherViewsOrWhenTurnedOff) {
-  DoorViews d = MakeDoorViews(0.003);
+  DoorViews d = MakeDoorViews();
   DoorLine line = TiltedLine();
   DoorViewOptions off;
   off.enabled = false;
@@ -115,22 +123,11 @@ TEST(RefineDoorLineInViews, KeepsStepOnesLineWithoutOtherViewsOrWhenTurnedOff) {
 TEST(RefineDoorLineInViews, IgnoresAFrameStandingOutOfTheDoorAndTheDoorItHides) {
   // A textured frame 2 cm proud over the right quarter of the image: its edges are sharp in every
   // view but at another depth, and the door beside it is hidden in some views.
-  DoorViews d = MakeDoorViews(0.003);
-  depth_testing::Patch door = {}, frame = {};
-  door.origin = Eigen::Vector3d(0.5, 0.0, 0.0);
-  door.e1 = Eigen::Vector3d::UnitY();
-  door.e2 = Eigen::Vector3d::UnitZ();
-  door.half_u_m = door.half_v_m = 0.5;
-  door.cell_m = 0.003;
-  door.seed = 7;
-  frame = door;
+  depth_testing::Patch frame = DoorPatch();
   frame.origin = Eigen::Vector3d(0.48, -0.125, 0.0);
   frame.half_u_m = 0.075;
   frame.seed = 8;
-  d.scan = depth_testing::RenderScan({door, frame}, depth_testing::ThesisCamera(0.5),
-                                     depth_testing::LinePoses(9, 0.01, LookingAlongX()), 4);
-  d.points_base_m = DepthToPointsBase(d.scan.ref().gt_depth_m, d.scan.camera,
-                                      d.scan.ref().T_base_camera);
+  const DoorViews d = MakeDoorViews({frame});
   DoorLine line = TiltedLine();
   ASSERT_TRUE(RefineDoorLineInViews(d.points_base_m, d.scan, DoorViewOptions{}, &line).refined);
   EXPECT_LT(AngleDeg(line.normal, Eigen::Vector2d::UnitX()), 0.2);
@@ -138,7 +135,7 @@ TEST(RefineDoorLineInViews, IgnoresAFrameStandingOutOfTheDoorAndTheDoorItHides) 
 }
 
 TEST(RefineDoorLineInViews, RejectsInvalidOptions) {
-  const DoorViews d = MakeDoorViews(0.003);
+  const DoorViews d = MakeDoorViews();
   DoorLine line = TiltedLine();
   DoorViewOptions bad;
   bad.sweep_step_m = 0.0;

@@ -17,6 +17,17 @@
 namespace armeye {
 namespace {
 
+// A distortion-free w x h camera of focal length f (px) with the principal point at the centre.
+PinholeCamera CentredCamera(int w, int h, double f) {
+  PinholeCamera c;
+  c.width = w;
+  c.height = h;
+  c.fx = c.fy = f;
+  c.cx = w / 2.0 - 0.5;
+  c.cy = h / 2.0 - 0.5;
+  return c;
+}
+
 struct Scene {
   SegmentInput in;
   cv::Mat truth;  // CV_8U 255 = the box
@@ -27,11 +38,7 @@ struct Scene {
 Scene TableWithBox(bool featureless, std::uint32_t seed) {
   Scene s;
   const int w = 240, h = 180;
-  s.in.camera.width = w;
-  s.in.camera.height = h;
-  s.in.camera.fx = s.in.camera.fy = 300;
-  s.in.camera.cx = w / 2.0 - 0.5;
-  s.in.camera.cy = h / 2.0 - 0.5;
+  s.in.camera = CentredCamera(w, h, 300);
   s.in.image = cv::Mat(h, w, CV_8UC3);
   s.in.depth_m = cv::Mat(h, w, CV_32F, cv::Scalar(0.8f));
   s.truth = cv::Mat(h, w, CV_8U, cv::Scalar(0));
@@ -261,11 +268,7 @@ TEST(SegmentAtPixel, NeverTakesTheClickedSurfaceOrAPlaneAboveTheSeedForTheSuppor
 Scene PenOnTheTable() {
   Scene s;
   const int w = 320, h = 240;
-  s.in.camera.width = w;
-  s.in.camera.height = h;
-  s.in.camera.fx = s.in.camera.fy = 800;
-  s.in.camera.cx = w / 2.0 - 0.5;
-  s.in.camera.cy = h / 2.0 - 0.5;
+  s.in.camera = CentredCamera(w, h, 800);
   s.in.T_base_camera = CameraLookingDown();
   s.in.image = cv::Mat(h, w, CV_8UC3);
   s.in.depth_m = cv::Mat(h, w, CV_32F, cv::Scalar(0.8f));

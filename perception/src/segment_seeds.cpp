@@ -345,6 +345,33 @@ cv::Mat SplitAtNecks(const cv::Mat& inside, const SegmentParams& params, int* n)
   return labels;
 }
 
+// Seeds joined along `into` (into[A] = B: A joins B; 0 = stays; chains followed to their end,
+// at most n hops, so a cycle cannot hang): every seed takes its chain's last seed's label, and
+// the labels are renumbered 1..N in order of first appearance.
+void JoinSeedsInto(const std::vector<int>& into, SeedResult* r) {
+  const int n = r->objects;
+  std::vector<std::uint16_t> remap(static_cast<std::size_t>(n + 1), 0);
+  int next = 0;
+  auto root = [&](int id) {
+    for (int hops = 0; into[static_cast<std::size_t>(id)] && hops <= n; ++hops)
+      id = into[static_cast<std::size_t>(id)];
+    return id;
+  };
+  for (int id = 1; id <= n; ++id) {
+    const int top = root(id);
+    if (!remap[static_cast<std::size_t>(top)])
+      remap[static_cast<std::size_t>(top)] = static_cast<std::uint16_t>(++next);
+    remap[static_cast<std::size_t>(id)] = remap[static_cast<std::size_t>(top)];
+  }
+  for (int y = 0; y < r->seeds.rows; ++y) {
+    std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
+    for (int x = 0; x < r->seeds.cols; ++x) {
+      if (s[x] != 0 && s[x] != kBackgroundSeed) s[x] = remap[s[x]];
+    }
+  }
+  r->objects = next;
+}
+
 // Seeds that are parts of one object (a mug's inside and outside, a can's top and side, split
 // at a convex rim) are merged: for two seeds, the zone within `gap_px` of both is examined. They
 // are one object when fewer than `max_fraction` of its pixels are a depth edge (relative gradient
@@ -445,21 +472,12 @@ void MergeJoinedSeeds(const cv::Mat& depth_gradient, const cv::Mat& curvature, d
     }
     if (!conflict) parent[static_cast<std::size_t>(rb)] = ra;
   }
-  std::vector<std::uint16_t> remap(static_cast<std::size_t>(n + 1), 0);
-  int next = 0;
+  std::vector<int> into(static_cast<std::size_t>(n + 1), 0);
   for (int id = 1; id <= n; ++id) {
     const int root = find(id);
-    if (!remap[static_cast<std::size_t>(root)])
-      remap[static_cast<std::size_t>(root)] = static_cast<std::uint16_t>(++next);
-    remap[static_cast<std::size_t>(id)] = remap[static_cast<std::size_t>(root)];
+    if (root != id) into[static_cast<std::size_t>(id)] = root;
   }
-  for (int y = 0; y < r->seeds.rows; ++y) {
-    std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
-    for (int x = 0; x < r->seeds.cols; ++x) {
-      if (s[x] != 0 && s[x] != kBackgroundSeed) s[x] = remap[s[x]];
-    }
-  }
-  r->objects = next;
+  JoinSeedsInto(into, r);
 }
 
 // Median of the finite values of `values` (CV_32F) where `mask` (CV_8U, same size) is set; NaN
@@ -477,33 +495,6 @@ float MaskedMedian(const cv::Mat& values, const cv::Mat& mask) {
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
   std::nth_element(v.begin(), mid, v.end());
   return *mid;
-}
-
-// Seeds joined along `into` (into[A] = B: A joins B; 0 = stays; chains followed to their end,
-// at most n hops, so a cycle cannot hang): every seed takes its chain's last seed's label, and
-// the labels are renumbered 1..N in order of first appearance.
-void JoinSeedsInto(const std::vector<int>& into, SeedResult* r) {
-  const int n = r->objects;
-  std::vector<std::uint16_t> remap(static_cast<std::size_t>(n + 1), 0);
-  int next = 0;
-  auto root = [&](int id) {
-    for (int hops = 0; into[static_cast<std::size_t>(id)] && hops <= n; ++hops)
-      id = into[static_cast<std::size_t>(id)];
-    return id;
-  };
-  for (int id = 1; id <= n; ++id) {
-    const int top = root(id);
-    if (!remap[static_cast<std::size_t>(top)])
-      remap[static_cast<std::size_t>(top)] = static_cast<std::uint16_t>(++next);
-    remap[static_cast<std::size_t>(id)] = remap[static_cast<std::size_t>(top)];
-  }
-  for (int y = 0; y < r->seeds.rows; ++y) {
-    std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
-    for (int x = 0; x < r->seeds.cols; ++x) {
-      if (s[x] != 0 && s[x] != kBackgroundSeed) s[x] = remap[s[x]];
-    }
-  }
-  r->objects = next;
 }
 
 // A seed A lying wholly inside another seed B once B is dilated by `gap_px` and its holes are

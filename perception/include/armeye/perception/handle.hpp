@@ -147,7 +147,7 @@ struct HandleConfidence {
   /// The excess offset band grown into (from the door, metres); 0, 0 when none.
   double grow_band_m[2] = {0.0, 0.0};
   /// The door line's refinement against the images (refined = false: not given the scan, too
-  /// few edge pixels near the door, or turned off).
+  /// few edge pixels near the door, a more precise cloud, or turned off).
   DoorViewRefinement door_views;
 };
 

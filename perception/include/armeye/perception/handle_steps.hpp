@@ -101,6 +101,10 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points_xy_m, const DoorLine
                  DoorLine* line,
                  const Eigen::Vector2d& view_direction_xy = Eigen::Vector2d::Zero());
 
+/// Points within `threshold_m` of the line (eq. 2.7's inliers).
+int CountDoorLineInliers(const std::vector<Eigen::Vector2f>& points_xy_m, const DoorLine& line,
+                         double threshold_m);
+
 /// Beyond the thesis: the door line refined against the scan's images. Reconstructed depth of
 /// an untextured door is a noisy, slanted guess, and its few confident points are the handle's
 /// textured rose (a centimetre proud) and shadow edges (door suite paint-lever-lock: step 1 fits
@@ -161,7 +165,8 @@ struct DoorViewRefinement {
 /// o from the plane. `points_base_m` is the reference view's organized cloud (CV_32FC3; its points
 /// give the rays; any resolution: they are projected with scan.camera, distortion included).
 /// Frames whose image is empty or of another size are skipped. The normal keeps its sign;
-/// n_inliers is left to the caller. Throws std::invalid_argument for invalid options.
+/// n_inliers is left to the caller (CountDoorLineInliers). Throws std::invalid_argument for invalid
+/// options.
 DoorViewRefinement RefineDoorLineInViews(const cv::Mat& points_base_m, const Scan& scan,
                                          const DoorViewOptions& options, DoorLine* line);
 
