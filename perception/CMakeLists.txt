@@ -5,3 +5,5 @@ armeye_library(armeye_perception
   DEPS armeye_core opencv_core opencv_imgproc opencv_calib3d opencv_video opencv_optflow
        opencv_ximgproc Eigen3::Eigen Threads::Threads
   TEST_DEPS armeye_io)
+# The door fit's sums are vectorized by `omp simd` reductions (no OpenMP runtime is linked).
+set_source_files_properties(src/handle_steps.cpp PROPERTIES COMPILE_OPTIONS -fopenmp-simd)

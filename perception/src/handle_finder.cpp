@@ -214,13 +214,16 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
   pixel.reserve(static_cast<std::size_t>(rows * cols));
   xy.reserve(static_cast<std::size_t>(rows * cols));
   int first_row = rows, last_row = -1;
-  for (int i = 0; i < rows * cols; ++i) {
-    if (!std::isfinite(p[i][0]) || !std::isfinite(p[i][1]) || !std::isfinite(p[i][2])) continue;
-    pixel.push_back(i);
-    xy.emplace_back(p[i][0], p[i][1]);
-    const int r = i / cols;
+  for (int r = 0; r < rows; ++r) {
+    const std::size_t before = pixel.size();
+    for (int i = r * cols; i < (r + 1) * cols; ++i) {
+      if (!std::isfinite(p[i][0]) || !std::isfinite(p[i][1]) || !std::isfinite(p[i][2])) continue;
+      pixel.push_back(i);
+      xy.emplace_back(p[i][0], p[i][1]);
+    }
+    if (pixel.size() == before) continue;
     first_row = std::min(first_row, r);
-    last_row = std::max(last_row, r);
+    last_row = r;
   }
   const int n = static_cast<int>(pixel.size());
   result.n_finite_points = n;

@@ -35,27 +35,92 @@ int CountInliers(const float* xy, std::size_t n, float nx, float ny, float d, fl
   return count;
 }
 
+// The sums below are float within blocks of kBlock points (combined in double) and vectorized
+// by `omp simd` reductions (this file is compiled with -fopenmp-simd: no OpenMP runtime); the
+// selects are on ints, which the compiler turns into masks (a float select is left as a branch).
+constexpr std::size_t kBlock = 4096;
+
 // MSAC cost sum_i min(r_i^2, s^2) and the count of the points within t of the same line.
 double TruncatedCost(const float* xy, std::size_t n, float nx, float ny, float d, float s, float t,
                      int* count) {
   const float s2 = s * s, t2 = t * t;
-  float cost = 0.0f;
   double total = 0.0;
   int inliers = 0;
-  constexpr std::size_t kBlock = 4096;  // float partial sums, double across blocks
   for (std::size_t b = 0; b < n; b += kBlock) {
-    cost = 0.0f;
     const std::size_t e = std::min(n, b + kBlock);
+    float cost = 0.0f;
+    int in = 0;
+#pragma omp simd reduction(+ : cost, in)
     for (std::size_t i = b; i < e; ++i) {
       const float r = nx * xy[2 * i] + ny * xy[2 * i + 1] - d;
       const float r2 = r * r;
-      inliers += r2 < t2 ? 1 : 0;
+      in += r2 < t2 ? 1 : 0;
       cost += std::min(r2, s2);
     }
     total += cost;
+    inliers += in;
   }
   *count = inliers;
   return total;
+}
+
+// First and second moments of the points (x[i], y[i]) within `threshold` of the line
+// nx x + ny y = d: the sums of eq. 2.9.
+struct LineMoments {
+  double n = 0, x = 0, y = 0, xx = 0, xy = 0, yy = 0;
+};
+LineMoments MomentsWithin(const float* x, const float* y, std::size_t n, float nx, float ny,
+                          float d, float threshold) {
+  LineMoments m;
+  const float threshold2 = threshold * threshold;
+  for (std::size_t b = 0; b < n; b += kBlock) {
+    const std::size_t e = std::min(n, b + kBlock);
+    float c = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+#pragma omp simd reduction(+ : c, sx, sy, sxx, sxy, syy)
+    for (std::size_t i = b; i < e; ++i) {
+      const float xi = x[i], yi = y[i];
+      const float r = nx * xi + ny * yi - d;
+      const int in = r * r < threshold2 ? 1 : 0;
+      const float w = static_cast<float>(in);
+      const float wx = w * xi, wy = w * yi;
+      c += w;
+      sx += wx;
+      sy += wy;
+      sxx += wx * xi;
+      sxy += wx * yi;
+      syy += wy * yi;
+    }
+    m.n += c;
+    m.x += sx;
+    m.y += sy;
+    m.xx += sxx;
+    m.xy += sxy;
+    m.yy += syy;
+  }
+  return m;
+}
+
+// The value std::nth_element would place at position k of the non-negative values v (exact), from
+// a histogram over [0, max v] and a selection among the values of the one bin that holds it: two
+// linear passes instead of nth_element's partitions. v is left unchanged.
+float SelectNonNegative(const std::vector<float>& v, std::size_t k, std::vector<float>* scratch) {
+  constexpr int kBins = 1024;
+  float hi = 0.0f;
+  for (const float e : v) hi = std::max(hi, e);
+  const float scale = hi > 0.0f ? kBins / hi : 0.0f;
+  auto bin = [&](float e) { return std::min(kBins - 1, static_cast<int>(e * scale)); };
+  std::vector<int> hist(kBins, 0);
+  for (const float e : v) ++hist[static_cast<std::size_t>(bin(e))];
+  std::size_t below = 0;
+  int b = 0;
+  while (below + static_cast<std::size_t>(hist[static_cast<std::size_t>(b)]) <= k)
+    below += static_cast<std::size_t>(hist[static_cast<std::size_t>(b++)]);
+  scratch->clear();
+  for (const float e : v)
+    if (bin(e) == b) scratch->push_back(e);
+  auto kth = scratch->begin() + static_cast<std::ptrdiff_t>(k - below);
+  std::nth_element(scratch->begin(), kth, scratch->end());
+  return *kth;
 }
 
 }  // namespace
@@ -177,8 +242,8 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
   // The refinements visit only the candidates: the points within t + margin of a reference line.
   // While the current line stays within `margin` of the reference over every point (|dn| P +
   // |dn . o - dd| < margin, P the points' largest distance from o), no other point can be within
-  // the threshold (<= t) of it, so the inliers, and their summation order, are those of a pass over
-  // all points; otherwise the candidates are gathered again around the current line.
+  // the threshold (<= t) of it, so the inliers are those of a pass over all points; otherwise the
+  // candidates are gathered again around the current line.
   const double margin = 2.0 * t;
   const double ox = x(0), oy = y(0);
   double reach2 = 0.0;  // P^2
@@ -187,9 +252,13 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     reach2 = std::max(reach2, ex * ex + ey * ey);
   }
   const double reach = std::sqrt(reach2);
-  // The residual spread is taken on every stride-th point; `sampled` are those candidates.
-  const std::size_t stride = std::max<std::size_t>(1, n / 20000);
+  // The residual spread is taken on every stride-th point; (ux, uy) are those candidates. The
+  // candidates are kept as float coordinates relative to their mean (gx, gy), contiguous, so
+  // that the refinements' sums (MomentsWithin) vectorize without losing the door's millimetres.
+  const std::size_t stride = std::max<std::size_t>(1, n / 5000);
   std::vector<std::uint32_t> candidates, sampled;
+  std::vector<float> cx, cy, ux, uy;
+  double gx = 0.0, gy = 0.0;
   double ref_nx = 0.0, ref_ny = 0.0, ref_d = 0.0;
   auto gather = [&]() {
     ref_nx = nx;
@@ -198,24 +267,40 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     candidates.clear();
     sampled.clear();
     std::size_t next_sample = 0;
+    double sx = 0.0, sy = 0.0;
     for (std::size_t i = 0; i < n; ++i) {
       const bool sample = i == next_sample;
       if (sample) next_sample += stride;
       if (std::fabs(nx * x(i) + ny * y(i) - d) >= t + margin) continue;
       candidates.push_back(static_cast<std::uint32_t>(i));
+      sx += x(i);
+      sy += y(i);
       if (sample) sampled.push_back(static_cast<std::uint32_t>(i));
     }
+    const double m = std::max<std::size_t>(1, candidates.size());
+    gx = sx / m;
+    gy = sy / m;
+    auto relative = [&](const std::vector<std::uint32_t>& from, std::vector<float>* rx,
+                        std::vector<float>* ry) {
+      rx->resize(from.size());
+      ry->resize(from.size());
+      for (std::size_t k = 0; k < from.size(); ++k) {
+        (*rx)[k] = static_cast<float>(x(from[k]) - gx);
+        (*ry)[k] = static_cast<float>(y(from[k]) - gy);
+      }
+    };
+    relative(candidates, &cx, &cy);
+    relative(sampled, &ux, &uy);
   };
   gather();
-  // The robust sigma of the latest residuals is taken (nth_element, most of a refinement's cost)
+  // The robust sigma of the latest residuals is taken (a selection, most of a refinement's cost)
   // only when it is needed: when the next threshold is clamped to t or t / 10, counting the
   // residuals on either side of the clamp's bound decides it.
   bool sigma_pending = false;
+  std::vector<float> select_scratch;
   auto exact_sigma = [&]() {
     if (sigma_pending) {
-      auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
-      std::nth_element(residuals.begin(), mid, residuals.end());
-      sigma = 1.4826 * *mid;
+      sigma = 1.4826 * SelectNonNegative(residuals, residuals.size() / 2, &select_scratch);
       sigma_pending = false;
     }
     return sigma;
@@ -240,37 +325,40 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     const double dnx = nx - ref_nx, dny = ny - ref_ny;
     if (std::hypot(dnx, dny) * reach + std::fabs(dnx * ox + dny * oy - (d - ref_d)) >= margin)
       gather();
-    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-    Eigen::Matrix2d sum_sq = Eigen::Matrix2d::Zero();
-    int count = 0;
-    for (const std::uint32_t i : candidates) {
-      if (std::fabs(nx * x(i) + ny * y(i) - d) >= threshold) continue;
-      const Eigen::Vector2d p(x(i), y(i));
-      sum += p;
-      sum_sq += p * p.transpose();
-      ++count;
-    }
+    // The line relative to (gx, gy): n . (p - g) = d - n . g.
+    const float rel_d = static_cast<float>(d - nx * gx - ny * gy);
+    const LineMoments mo =
+        MomentsWithin(cx.data(), cy.data(), cx.size(), static_cast<float>(nx),
+                      static_cast<float>(ny), rel_d, static_cast<float>(threshold));
+    const int count = static_cast<int>(mo.n);
     if (count < 2) break;
     // The previous refinement's inliers again (the same count within the same threshold): the
     // fit is at its fixed point.
     if (count == previous_count && std::fabs(threshold - previous_threshold) <= 1e-3 * t) break;
     previous_count = count;
     previous_threshold = threshold;
-    const Eigen::Vector2d mean = sum / count;
-    const Eigen::Matrix2d M = sum_sq / count - mean * mean.transpose();  // eq. 2.9
+    const Eigen::Vector2d mean_rel(mo.x / mo.n, mo.y / mo.n);
+    Eigen::Matrix2d M;  // eq. 2.9
+    M(0, 0) = mo.xx / mo.n - mean_rel.x() * mean_rel.x();
+    M(0, 1) = M(1, 0) = mo.xy / mo.n - mean_rel.x() * mean_rel.y();
+    M(1, 1) = mo.yy / mo.n - mean_rel.y() * mean_rel.y();
+    const Eigen::Vector2d mean = mean_rel + Eigen::Vector2d(gx, gy);
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(M);
     const Eigen::Vector2d normal = eig.eigenvectors().col(0).normalized();  // smallest first
     // The residual spread of this fit over (a sample of) the same inliers: every stride-th point,
     // all of which within the threshold of the old line are candidates.
-    const double old_nx = nx, old_ny = ny, old_d = d;
+    const double old_nx = nx, old_ny = ny;
     nx = normal.x();
     ny = normal.y();
     centroid = mean;
     d = normal.dot(mean);
     residuals.clear();
-    for (const std::uint32_t i : sampled) {
-      if (std::fabs(old_nx * x(i) + old_ny * y(i) - old_d) >= threshold) continue;
-      residuals.push_back(static_cast<float>(std::fabs(nx * x(i) + ny * y(i) - d)));
+    const float old_rel_d = rel_d, new_rel_d = static_cast<float>(d - nx * gx - ny * gy);
+    const float fnx = static_cast<float>(nx), fny = static_cast<float>(ny);
+    const float fonx = static_cast<float>(old_nx), fony = static_cast<float>(old_ny);
+    for (std::size_t k = 0; k < ux.size(); ++k) {
+      if (std::fabs(fonx * ux[k] + fony * uy[k] - old_rel_d) >= threshold) continue;
+      residuals.push_back(std::fabs(fnx * ux[k] + fny * uy[k] - new_rel_d));
     }
     sigma_pending = !residuals.empty();
   }
@@ -368,9 +456,12 @@ class KernelGrid {
         means_[static_cast<std::size_t>(j)] /= count_[static_cast<std::size_t>(j)];
   }
 
+  // The nearest node (lround's result for the non-negative offsets, without its libm call).
   int Node(double v) const {
-    const long k = std::lround((v - origin_) / bin_);
-    return static_cast<int>(std::clamp<long>(k, 0, nodes_ - 1));
+    const double f = (v - origin_) / bin_;
+    if (!(f > 0.0)) return 0;
+    if (f >= nodes_ - 1) return nodes_ - 1;
+    return static_cast<int>(f + 0.5);
   }
   double bin() const { return bin_; }
   int nodes() const { return nodes_; }
@@ -568,7 +659,7 @@ int LabelClusterComponents(const cv::Mat& cluster_ids, cv::Mat* component_ids,
   const int* id = ids.ptr<int>();
   component_ids->create(rows, cols, CV_32S);
   int* labels = component_ids->ptr<int>();
-  const int n = detail::LabelComponents8(
+  const int n = detail::LabelComponents8<true>(
       cols, 0, rows, 0, cols, [&](int i) { return id[i] >= 0; },
       [&](int i, int j) { return id[i] == id[j]; }, labels);
   stats->assign(static_cast<std::size_t>(n), ComponentStats{});

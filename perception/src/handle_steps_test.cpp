@@ -1,5 +1,7 @@
 #include "armeye/perception/handle_steps.hpp"
 
+#include "handle_components.hpp"
+
 #include <cmath>
 #include <random>
 
@@ -296,6 +298,31 @@ TEST(LabelClusterComponents, SplitsClustersIntoEightConnectedComponents) {
   EXPECT_EQ(pair.n_pixels, 2);
   EXPECT_EQ(pair.min_col, 3);
   EXPECT_EQ(pair.max_col, 4);
+}
+
+TEST(LabelClusterComponents, GivesTheSameLabelsAsTheGeneralLabellerOnRandomClusters) {
+  // The decision tree (kTransitive) skips neighbours that an equivalence has joined already;
+  // on blotchy random cluster images (every 8-neighbour configuration occurs) it must label
+  // exactly as the labeller that tests all four.
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 20; ++trial) {
+    cv::Mat ids(37, 53, CV_32S);
+    std::uniform_int_distribution<int> cluster(-1, trial % 2 == 0 ? 1 : 3);
+    for (int r = 0; r < ids.rows; ++r)
+      for (int c = 0; c < ids.cols; ++c)
+        ids.at<int>(r, c) = (c > 0 && rng() % 3 != 0) ? ids.at<int>(r, c - 1) : cluster(rng);
+    const int* id = ids.ptr<int>();
+    std::vector<int> tree(ids.total()), general(ids.total());
+    auto active = [&](int i) { return id[i] >= 0; };
+    auto same = [&](int i, int j) { return id[i] == id[j]; };
+    const int n_tree = detail::LabelComponents8<true>(ids.cols, 0, ids.rows, 0, ids.cols, active,
+                                                      same, tree.data());
+    const int n_general = detail::LabelComponents8<false>(ids.cols, 0, ids.rows, 0, ids.cols,
+                                                          active, same, general.data());
+    ASSERT_EQ(n_tree, n_general);
+    ASSERT_GT(n_tree, 20);
+    EXPECT_EQ(tree, general);
+  }
 }
 
 TEST(FitHandleBox, RecoversAKnownRotatedCuboid) {
