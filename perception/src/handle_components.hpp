@@ -1,8 +1,11 @@
 // Internal: 8-connected component labelling with a caller-given joining rule, shared by the
-// cluster components (step 3) and the speck rejection.
+// cluster components (step 3) and the speck rejection; and a linear-time selection shared by the
+// door fit's and the finder's robust noise estimates.
 #pragma once
 
 #include <algorithm>
+#include <cstddef>
+#include <vector>
 
 namespace armeye::detail {
 
@@ -83,6 +86,31 @@ int LabelComponents8(int cols, int r0, int r1, int c0, int c1, Active&& active, 
     parent[k] = p == k ? next++ : parent[p];
   }
   return next;
+}
+
+/// The value std::nth_element would place at position k (< v.size()) of the non-negative, finite
+/// values v, exactly, from a histogram over [0, max v] and a selection among the values of the
+/// one bin that holds it: linear passes instead of nth_element's partitions. v is unchanged;
+/// `scratch` holds that bin's values.
+inline float SelectNonNegative(const std::vector<float>& v, std::size_t k,
+                               std::vector<float>* scratch) {
+  constexpr int kBins = 1024;
+  float hi = 0.0f;
+  for (const float e : v) hi = std::max(hi, e);
+  const float scale = hi > 0.0f ? kBins / hi : 0.0f;
+  auto bin = [&](float e) { return std::min(kBins - 1, static_cast<int>(e * scale)); };
+  std::vector<int> hist(kBins, 0);
+  for (const float e : v) ++hist[static_cast<std::size_t>(bin(e))];
+  std::size_t below = 0;
+  int b = 0;
+  while (below + static_cast<std::size_t>(hist[static_cast<std::size_t>(b)]) <= k)
+    below += static_cast<std::size_t>(hist[static_cast<std::size_t>(b++)]);
+  scratch->clear();
+  for (const float e : v)
+    if (bin(e) == b) scratch->push_back(e);
+  auto kth = scratch->begin() + static_cast<std::ptrdiff_t>(k - below);
+  std::nth_element(scratch->begin(), kth, scratch->end());
+  return *kth;
 }
 
 }  // namespace armeye::detail

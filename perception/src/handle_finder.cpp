@@ -86,9 +86,9 @@ double LocalNoiseAlongView(const cv::Mat& points, const cv::Mat& confidence, flo
     }
   }
   if (e.size() < 100) return 0.0;
-  auto mid = e.begin() + static_cast<std::ptrdiff_t>(e.size() / 2);
-  std::nth_element(e.begin(), mid, e.end());
-  return 1.4826 * static_cast<double>(*mid) / std::sqrt(1.5);
+  std::vector<float> bin;
+  return 1.4826 * static_cast<double>(detail::SelectNonNegative(e, e.size() / 2, &bin)) /
+         std::sqrt(1.5);
 }
 
 }  // namespace
@@ -213,6 +213,13 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
   xy.clear();
   pixel.reserve(static_cast<std::size_t>(rows * cols));
   xy.reserve(static_cast<std::size_t>(rows * cols));
+  // The points the door line is fitted to (door_xy_): the confident ones when a confidence is
+  // given.
+  const cv::Mat confidence_c =
+      confidence.empty() || confidence.isContinuous() ? confidence : confidence.clone();
+  const float* cf = confidence_c.empty() ? nullptr : confidence_c.ptr<float>();
+  const float min_conf = static_cast<float>(options.min_door_fit_confidence);
+  door_xy_.clear();
   int first_row = rows, last_row = -1;
   for (int r = 0; r < rows; ++r) {
     const std::size_t before = pixel.size();
@@ -220,6 +227,7 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
       if (!std::isfinite(p[i][0]) || !std::isfinite(p[i][1]) || !std::isfinite(p[i][2])) continue;
       pixel.push_back(i);
       xy.emplace_back(p[i][0], p[i][1]);
+      if (cf && cf[i] >= min_conf) door_xy_.emplace_back(p[i][0], p[i][1]);
     }
     if (pixel.size() == before) continue;
     first_row = std::min(first_row, r);
@@ -234,18 +242,8 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     result.timings.door_ms = MsSince(t0);
     return;
   }
-  // The points the door line is fitted to: the confident ones when a confidence is given.
-  const std::vector<Eigen::Vector2f>* fit = &xy;
-  if (!confidence.empty()) {
-    const cv::Mat conf = confidence.isContinuous() ? confidence : confidence.clone();
-    const float* cf = conf.ptr<float>();
-    const float min_conf = static_cast<float>(options.min_door_fit_confidence);
-    door_xy_.clear();
-    for (int k = 0; k < n; ++k)
-      if (cf[pixel[static_cast<std::size_t>(k)]] >= min_conf)
-        door_xy_.push_back(xy[static_cast<std::size_t>(k)]);
-    if (static_cast<int>(door_xy_.size()) >= options.min_points) fit = &door_xy_;
-  }
+  const std::vector<Eigen::Vector2f>* fit =
+      cf && static_cast<int>(door_xy_.size()) >= options.min_points ? &door_xy_ : &xy;
   const int n_fit = static_cast<int>(fit->size());
   result.confidence.n_door_fit_points = n_fit;
   DoorLine line;
@@ -439,10 +437,17 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
       u_hi = std::max(u_hi, static_cast<double>(p[i][2]));
     }
     const double g = options.grow_max_distance_m;
+    // The window and the offsets from the door's mode in float: these loops visit most pixels.
+    const float ax = static_cast<float>(across.x()), ay = static_cast<float>(across.y());
+    const float wa_lo = static_cast<float>(a_lo - g), wa_hi = static_cast<float>(a_hi + g);
+    const float wu_lo = static_cast<float>(u_lo - g), wu_hi = static_cast<float>(u_hi + g);
+    const float mode_offset = d0 + static_cast<float>(door_mode);
     auto in_window = [&](int i) {
-      const double a = across.x() * p[i][0] + across.y() * p[i][1];
-      return a >= a_lo - g && a <= a_hi + g && p[i][2] >= u_lo - g && p[i][2] <= u_hi + g;
+      const float a = ax * p[i][0] + ay * p[i][1];
+      return a >= wa_lo && a <= wa_hi && p[i][2] >= wu_lo && p[i][2] <= wu_hi;
     };
+    auto offset_of = [&](int i) { return nx * p[i][0] + ny * p[i][1] - mode_offset; };
+    const int door_cluster = result.door_cluster;
     // Below tau: an offset band that the door's (symmetric) noise cannot explain. Histogram of
     // the door-cluster offsets near the handle at 1 mm; at +o a base (rose) adds points that -o
     // lacks. The band is the run of bins around the largest excess where more than half of the
@@ -467,13 +472,11 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
       for (int r = std::max(0, r0 - m); r <= std::min(rows - 1, r1 + m); ++r)
         for (int c = std::max(0, c0 - m); c <= std::min(cols - 1, c1 + m); ++c) {
           const int i = r * cols + c;
-          if (comp[i] < 0 ||
-              stats[static_cast<std::size_t>(comp[i])].cluster != result.door_cluster ||
-              !in_window(i))
-            continue;
-          const double o = nx * p[i][0] + ny * p[i][1] - d0 - door_mode;
-          const int b = static_cast<int>(std::lround(o / kBin));
-          if (b >= -half && b <= half) hist[static_cast<std::size_t>(b + half)] += 1.0;
+          if (cid[i] != door_cluster || !in_window(i)) continue;
+          // The nearest bin, b = round(o / kBin), as a truncation of a non-negative value.
+          const float shifted = offset_of(i) / static_cast<float>(kBin) + (half + 0.5f);
+          if (shifted >= 0.0f && shifted < 2 * half + 1)
+            hist[static_cast<std::size_t>(shifted)] += 1.0;
         }
       auto at = [&](int b) {  // 3-bin smoothing
         double v = 0;
@@ -502,13 +505,13 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     }
     result.confidence.grow_band_m[0] = std::isfinite(band_lo) ? band_lo : 0.0;
     result.confidence.grow_band_m[1] = std::isfinite(band_hi) ? band_hi : 0.0;
+    const float tau_f = static_cast<float>(tau);
+    const float band_lo_f = static_cast<float>(band_lo), band_hi_f = static_cast<float>(band_hi);
     const int grown = flood([&](int i) {
-      if (comp[i] < 0) return false;
-      if (stats[static_cast<std::size_t>(comp[i])].cluster != result.door_cluster) return false;
-      const double o = nx * p[i][0] + ny * p[i][1] - d0 - door_mode;
-      if (o < tau && !(o >= band_lo && o <= band_hi)) return false;
-      const double a = across.x() * p[i][0] + across.y() * p[i][1];
-      return a >= a_lo - g && a <= a_hi + g && p[i][2] >= u_lo - g && p[i][2] <= u_hi + g;
+      if (cid[i] != door_cluster) return false;
+      const float o = offset_of(i);
+      if (o < tau_f && !(o >= band_lo_f && o <= band_hi_f)) return false;
+      return in_window(i);
     });
     result.confidence.n_grown_points = grown;
   }

@@ -100,29 +100,6 @@ LineMoments MomentsWithin(const float* x, const float* y, std::size_t n, float n
   return m;
 }
 
-// The value std::nth_element would place at position k of the non-negative values v (exact), from
-// a histogram over [0, max v] and a selection among the values of the one bin that holds it: two
-// linear passes instead of nth_element's partitions. v is left unchanged.
-float SelectNonNegative(const std::vector<float>& v, std::size_t k, std::vector<float>* scratch) {
-  constexpr int kBins = 1024;
-  float hi = 0.0f;
-  for (const float e : v) hi = std::max(hi, e);
-  const float scale = hi > 0.0f ? kBins / hi : 0.0f;
-  auto bin = [&](float e) { return std::min(kBins - 1, static_cast<int>(e * scale)); };
-  std::vector<int> hist(kBins, 0);
-  for (const float e : v) ++hist[static_cast<std::size_t>(bin(e))];
-  std::size_t below = 0;
-  int b = 0;
-  while (below + static_cast<std::size_t>(hist[static_cast<std::size_t>(b)]) <= k)
-    below += static_cast<std::size_t>(hist[static_cast<std::size_t>(b++)]);
-  scratch->clear();
-  for (const float e : v)
-    if (bin(e) == b) scratch->push_back(e);
-  auto kth = scratch->begin() + static_cast<std::ptrdiff_t>(k - below);
-  std::nth_element(scratch->begin(), kth, scratch->end());
-  return *kth;
-}
-
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -300,7 +277,7 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
   std::vector<float> select_scratch;
   auto exact_sigma = [&]() {
     if (sigma_pending) {
-      sigma = 1.4826 * SelectNonNegative(residuals, residuals.size() / 2, &select_scratch);
+      sigma = 1.4826 * detail::SelectNonNegative(residuals, residuals.size() / 2, &select_scratch);
       sigma_pending = false;
     }
     return sigma;
@@ -426,10 +403,12 @@ class KernelGrid {
     origin_ = lo - support;
     count_.assign(static_cast<std::size_t>(nodes_), 0.0);
     std::vector<double> sum(static_cast<std::size_t>(nodes_), 0.0);
-    for (float v : values) {
-      const int k = Node(v);
+    value_nodes_.resize(values.size());
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      const int k = Node(values[i]);
+      value_nodes_[i] = k;
       count_[static_cast<std::size_t>(k)] += 1.0;
-      sum[static_cast<std::size_t>(k)] += v;
+      sum[static_cast<std::size_t>(k)] += values[i];
     }
     const int taps = static_cast<int>(std::floor(support / bin_));
     std::vector<double> kernel(static_cast<std::size_t>(taps) + 1);
@@ -464,6 +443,9 @@ class KernelGrid {
     return static_cast<int>(f + 0.5);
   }
   double bin() const { return bin_; }
+  double origin() const { return origin_; }
+  /// Node(values[i]) for the values the grid was built from.
+  const std::vector<int>& value_nodes() const { return value_nodes_; }
   int nodes() const { return nodes_; }
   double count(int k) const { return count_[static_cast<std::size_t>(k)]; }
   double mean(int k) const { return means_[static_cast<std::size_t>(k)]; }
@@ -485,12 +467,17 @@ class KernelGrid {
   }
   // Iterates eq. 2.11 from y until a step is below `convergence` or `max_iterations` are done.
   double Climb(double y, double convergence, int max_iterations) const {
+    return Climb(y, convergence, max_iterations, [](double) { return false; });
+  }
+  // The same, stopping early (returning that position) as soon as stop(position) holds.
+  template <typename Stop>
+  double Climb(double y, double convergence, int max_iterations, Stop&& stop) const {
     for (int it = 0; it < max_iterations; ++it) {
       double n, d;
       Sums(y, &n, &d);
       if (!(d > 1e-300)) return y;
       const double next = n / d;
-      if (std::fabs(next - y) < convergence) return next;
+      if (std::fabs(next - y) < convergence || stop(next)) return next;
       y = next;
     }
     return y;
@@ -501,6 +488,7 @@ class KernelGrid {
   double origin_ = 0.0;
   int nodes_ = 0;
   std::vector<double> count_, means_, num_, den_;
+  std::vector<int> value_nodes_;
 };
 
 }  // namespace
@@ -522,12 +510,17 @@ void MeanShift1D(const std::vector<float>& values, const MeanShiftOptions& o,
   result.labels.clear();
   const std::size_t n = values.size();
   if (n == 0) return;
-  double lo = values[0], hi = values[0];
-  for (float v : values) {
-    if (!std::isfinite(v)) throw std::invalid_argument("MeanShift1D: a value is not finite");
-    lo = std::min(lo, static_cast<double>(v));
-    hi = std::max(hi, static_cast<double>(v));
+  // The range, and a NaN or infinity anywhere (v * 0 is then NaN, which no sum loses).
+  float flo = values[0], fhi = values[0], poison = 0.0f;
+#pragma omp simd reduction(min : flo) reduction(max : fhi) reduction(+ : poison)
+  for (std::size_t i = 0; i < n; ++i) {
+    flo = std::min(flo, values[i]);
+    fhi = std::max(fhi, values[i]);
+    poison += values[i] * 0.0f;
   }
+  if (!std::isfinite(poison) || !std::isfinite(flo) || !std::isfinite(fhi))
+    throw std::invalid_argument("MeanShift1D: a value is not finite");
+  const double lo = flo, hi = fhi;
   const KernelGrid grid(values, lo, hi, o);
   result.bin_m = grid.bin();
   const double merge = o.merge_bandwidths * o.bandwidth_m;
@@ -610,19 +603,41 @@ void MeanShift1D(const std::vector<float>& values, const MeanShiftOptions& o,
             [](const Basin& a, const Basin& b) { return a.lo < b.lo; });
   std::vector<int>& label = result.labels;  // seed-mode index first, final mode index below
   label.assign(n, -1);
-  std::vector<std::pair<std::size_t, double>> individual;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double v = values[i];
+  auto basin_of = [&](double v) {
     const auto it = std::upper_bound(basins.begin(), basins.end(), v,
                                      [](double x, const Basin& b) { return x < b.lo; });
-    if (it != basins.begin() && v <= std::prev(it)->hi) {
-      label[i] = std::prev(it)->mode;
+    return it != basins.begin() && v <= std::prev(it)->hi ? std::prev(it)->mode : -1;
+  };
+  // The basin of every value of a node whose whole interval lies inside one (-1: look it up).
+  std::vector<int> node_basin(static_cast<std::size_t>(grid.nodes()), -1);
+  for (const Basin& b : basins) {
+    const double eps = 1e-6;  // of a bin: the lookup only ever answers for interior nodes
+    const int first =
+        std::max(1, static_cast<int>(std::ceil((b.lo - grid.origin()) / grid.bin() + 0.5 + eps)));
+    const int last =
+        std::min(grid.nodes() - 2,
+                 static_cast<int>(std::floor((b.hi - grid.origin()) / grid.bin() - 0.5 - eps)));
+    for (int k = first; k <= last; ++k) node_basin[static_cast<std::size_t>(k)] = b.mode;
+  }
+  // A climb that enters a basin ends at its mode for the same reason: it stops there.
+  std::vector<std::pair<std::size_t, double>> individual;
+  int n_entered = 0;
+  const std::vector<int>& value_nodes = grid.value_nodes();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double v = values[i];
+    label[i] = node_basin[static_cast<std::size_t>(value_nodes[i])];
+    if (label[i] < 0) label[i] = basin_of(v);
+    if (label[i] >= 0) continue;
+    const double end = grid.Climb(v, o.convergence_m, o.max_iterations,
+                                  [&](double y) { return (label[i] = basin_of(y)) >= 0; });
+    if (label[i] >= 0) {
+      ++n_entered;
     } else {
-      individual.emplace_back(i, grid.Climb(v, o.convergence_m, o.max_iterations));
+      individual.emplace_back(i, end);
     }
   }
-  result.n_seed_assigned = static_cast<int>(n - individual.size());
-  result.n_individual = static_cast<int>(individual.size());
+  result.n_individual = static_cast<int>(individual.size()) + n_entered;
+  result.n_seed_assigned = static_cast<int>(n) - result.n_individual;
 
   // Final modes: the seed modes plus the ends of individual climbs, grouped again.
   std::vector<double> all_ends(seed_modes);
@@ -663,22 +678,27 @@ int LabelClusterComponents(const cv::Mat& cluster_ids, cv::Mat* component_ids,
       cols, 0, rows, 0, cols, [&](int i) { return id[i] >= 0; },
       [&](int i, int j) { return id[i] == id[j]; }, labels);
   stats->assign(static_cast<std::size_t>(n), ComponentStats{});
-  std::vector<char> seen(static_cast<std::size_t>(n), 0);
+  // Run by run: a component's pixels come in horizontal runs of one label.
   for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < cols; ++c) {
-      const int l = labels[r * cols + c];
-      if (l < 0) continue;
-      ComponentStats& s = (*stats)[static_cast<std::size_t>(l)];
-      if (!seen[static_cast<std::size_t>(l)]) {
-        seen[static_cast<std::size_t>(l)] = 1;
-        s.cluster = id[r * cols + c];
-        s.min_row = s.max_row = r;
-        s.min_col = s.max_col = c;
+    const int* row = labels + r * cols;
+    for (int c = 0; c < cols;) {
+      const int l = row[c];
+      int end = c + 1;
+      while (end < cols && row[end] == l) ++end;
+      if (l >= 0) {
+        ComponentStats& s = (*stats)[static_cast<std::size_t>(l)];
+        if (s.n_pixels == 0) {  // the component's first pixel, in raster order
+          s.cluster = id[r * cols + c];
+          s.min_row = r;
+          s.min_col = c;
+          s.max_col = end - 1;
+        }
+        s.n_pixels += end - c;
+        s.max_row = r;
+        s.min_col = std::min(s.min_col, c);
+        s.max_col = std::max(s.max_col, end - 1);
       }
-      ++s.n_pixels;
-      s.max_row = r;
-      s.min_col = std::min(s.min_col, c);
-      s.max_col = std::max(s.max_col, c);
+      c = end;
     }
   }
   return n;
@@ -792,9 +812,6 @@ void RejectSpecks(const cv::Mat& points_base_m, const cv::Mat& mask, const Speck
   std::uint8_t* out = kept->ptr<std::uint8_t>();
   // Only the mask's bounding rectangle matters.
   const cv::Rect roi = cv::boundingRect(m);
-  int total = 0;
-  for (int r = roi.y; r < roi.y + roi.height; ++r)
-    for (int c = roi.x; c < roi.x + roi.width; ++c) total += active(r * cols + c) ? 1 : 0;
   if (!options.enabled) {
     for (int r = roi.y; r < roi.y + roi.height; ++r)
       for (int c = roi.x; c < roi.x + roi.width; ++c)
@@ -812,8 +829,12 @@ void RejectSpecks(const cv::Mat& points_base_m, const cv::Mat& mask, const Speck
       },
       labels.data());
   std::vector<int> size(static_cast<std::size_t>(n), 0);
+  int total = 0;  // active pixels
   for (int l : labels)
-    if (l >= 0) ++size[static_cast<std::size_t>(l)];
+    if (l >= 0) {
+      ++size[static_cast<std::size_t>(l)];
+      ++total;
+    }
   const int largest = n > 0 ? *std::max_element(size.begin(), size.end()) : 0;
   const double keep_from = options.min_piece_fraction * largest;
   int n_kept = 0;

@@ -2,6 +2,7 @@
 
 #include "handle_components.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -323,6 +324,25 @@ TEST(LabelClusterComponents, GivesTheSameLabelsAsTheGeneralLabellerOnRandomClust
     ASSERT_GT(n_tree, 20);
     EXPECT_EQ(tree, general);
   }
+}
+
+TEST(SelectNonNegative, PicksWhatNthElementPicksAmongTiesZerosAndOutliers) {
+  std::mt19937 rng(11);
+  std::exponential_distribution<float> spread(300.0f);
+  for (int trial = 0; trial < 30; ++trial) {
+    std::vector<float> v(static_cast<std::size_t>(1 + trial * 97));
+    for (float& e : v) e = trial % 3 == 0 ? std::round(spread(rng) * 1e4f) / 1e4f : spread(rng);
+    v[0] = 0.0f;
+    if (v.size() > 2) v[1] = 5.0f;  // one far outlier stretches the histogram
+    for (const std::size_t k : {std::size_t{0}, v.size() / 2, v.size() - 1}) {
+      std::vector<float> sorted = v, scratch;
+      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k),
+                       sorted.end());
+      EXPECT_EQ(detail::SelectNonNegative(v, k, &scratch), sorted[k]) << "trial " << trial;
+    }
+  }
+  std::vector<float> scratch;  // all zeros: one bin
+  EXPECT_EQ(detail::SelectNonNegative({0.0f, 0.0f, 0.0f}, 1, &scratch), 0.0f);
 }
 
 TEST(FitHandleBox, RecoversAKnownRotatedCuboid) {
