@@ -1,6 +1,6 @@
-// Internal: 8-connected component labelling with a caller-given joining rule, shared by the
-// cluster components (step 3) and the speck rejection; and a linear-time selection shared by the
-// door fit's and the finder's robust noise estimates.
+// Internal: 8-connected component labelling with a caller-given joining rule (the speck rejection;
+// the reference of the cluster components' run-based labelling in its test); and a linear-time
+// selection shared by the door fit's and the finder's robust noise estimates.
 #pragma once
 
 #include <algorithm>
@@ -14,10 +14,7 @@ namespace armeye::detail {
 /// active pixels join when joins(i, j) holds. Writes labels for the rectangle into `labels`
 /// ((c1 - c0) * (r1 - r0) ints, row-major, index (r - r0) * (c1 - c0) + (c - c0)): -1 for inactive
 /// pixels, else 0..n-1 in raster order of each component's first pixel. Returns n.
-/// kTransitive: joins is an equivalence on the active pixels (equal cluster ids), so a pixel
-/// joined to its north neighbour need not test the others, which are then in the north's set
-/// already (the decision tree of Wu, Otoo and Suzuki 2009); the labels are the same.
-template <bool kTransitive = false, typename Active, typename Joins>
+template <typename Active, typename Joins>
 int LabelComponents8(int cols, int r0, int r1, int c0, int c1, Active&& active, Joins&& joins,
                      int* labels) {
   const int w = c1 - c0, h = r1 - r0;
@@ -50,20 +47,6 @@ int LabelComponents8(int cols, int r0, int r1, int c0, int c1, Active&& active, 
       if (!active(i)) continue;
       parent[k] = k;
       // Already visited neighbours: W, NW, N, NE.
-      if constexpr (kTransitive) {
-        if (r > 0 && on(k - w) && joins(i, i - cols)) {
-          parent[k] = find(k - w);  // W, NW and NE touch N: joined to k, they are in its set
-          continue;
-        }
-        const bool west = c > 0 && on(k - 1) && joins(i, i - 1);
-        if (west) parent[k] = find(k - 1);
-        if (r > 0) {
-          // NW touches W, so only NE can add a set when W joined.
-          if (!west && c > 0 && on(k - w - 1) && joins(i, i - cols - 1)) unite(k, k - w - 1);
-          if (c + 1 < w && on(k - w + 1) && joins(i, i - cols + 1)) unite(k, k - w + 1);
-        }
-        continue;
-      }
       if (c > 0 && on(k - 1) && joins(i, i - 1)) unite(k, k - 1);
       if (r > 0) {
         const int up = k - w, iup = i - cols;

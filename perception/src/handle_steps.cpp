@@ -674,32 +674,80 @@ int LabelClusterComponents(const cv::Mat& cluster_ids, cv::Mat* component_ids,
   const int* id = ids.ptr<int>();
   component_ids->create(rows, cols, CV_32S);
   int* labels = component_ids->ptr<int>();
-  const int n = detail::LabelComponents8<true>(
-      cols, 0, rows, 0, cols, [&](int i) { return id[i] >= 0; },
-      [&](int i, int j) { return id[i] == id[j]; }, labels);
-  stats->assign(static_cast<std::size_t>(n), ComponentStats{});
-  // Run by run: a component's pixels come in horizontal runs of one label.
+  // Run-based labelling: the horizontal runs of one cluster id, each joined (union-find, the
+  // root being the smaller index, so the first in raster order) to the runs of the same id in
+  // the row above that touch it under 8-connectivity (columns overlapping when widened by one).
+  struct Run {
+    int row, begin, end, cluster;  // columns [begin, end)
+  };
+  std::vector<Run> runs;
+  std::vector<int> parent;
+  auto find = [&](int a) {
+    while (parent[static_cast<std::size_t>(a)] != a) {
+      int& up = parent[static_cast<std::size_t>(a)];
+      up = parent[static_cast<std::size_t>(up)];  // path halving
+      a = up;
+    }
+    return a;
+  };
+  std::size_t above_begin = 0, above_end = 0;  // the previous row's runs
   for (int r = 0; r < rows; ++r) {
-    const int* row = labels + r * cols;
+    const int* row = id + r * cols;
+    const std::size_t row_begin = runs.size();
     for (int c = 0; c < cols;) {
-      const int l = row[c];
+      const int cluster = row[c];
       int end = c + 1;
-      while (end < cols && row[end] == l) ++end;
-      if (l >= 0) {
-        ComponentStats& s = (*stats)[static_cast<std::size_t>(l)];
-        if (s.n_pixels == 0) {  // the component's first pixel, in raster order
-          s.cluster = id[r * cols + c];
-          s.min_row = r;
-          s.min_col = c;
-          s.max_col = end - 1;
+      while (end < cols && row[end] == cluster) ++end;
+      if (cluster >= 0) {
+        const int k = static_cast<int>(runs.size());
+        runs.push_back({r, c, end, cluster});
+        parent.push_back(k);
+        // Runs above are sorted by column: skip those ending before c - 1, visit those
+        // starting at or before end.
+        while (above_begin < above_end && runs[above_begin].end < c) ++above_begin;
+        for (std::size_t j = above_begin; j < above_end && runs[j].begin <= end; ++j) {
+          if (runs[j].cluster != cluster) continue;
+          const int ra = find(static_cast<int>(j)), rb = find(k);
+          if (ra < rb) {
+            parent[static_cast<std::size_t>(rb)] = ra;
+          } else if (rb < ra) {
+            parent[static_cast<std::size_t>(ra)] = rb;
+          }
         }
-        s.n_pixels += end - c;
-        s.max_row = r;
-        s.min_col = std::min(s.min_col, c);
-        s.max_col = std::max(s.max_col, end - 1);
       }
       c = end;
     }
+    above_begin = row_begin;
+    above_end = runs.size();
+  }
+  // Compact labels in raster order (a root precedes its members), then the image and the stats.
+  // parent[k] <= k always, so one ascending pass points every run at its root, and a second
+  // turns roots into labels in place (a member copies the label already in its root's slot).
+  for (std::size_t k = 0; k < runs.size(); ++k)
+    parent[k] = parent[static_cast<std::size_t>(parent[k])];
+  int n = 0;
+  std::vector<int>& label_of = parent;
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const int root = parent[k];
+    label_of[k] = root == static_cast<int>(k) ? n++ : label_of[static_cast<std::size_t>(root)];
+  }
+  std::fill(labels, labels + rows * cols, -1);
+  stats->assign(static_cast<std::size_t>(n), ComponentStats{});
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const Run& run = runs[k];
+    const int l = label_of[k];
+    std::fill(labels + run.row * cols + run.begin, labels + run.row * cols + run.end, l);
+    ComponentStats& st = (*stats)[static_cast<std::size_t>(l)];
+    if (st.n_pixels == 0) {  // the component's first run, in raster order
+      st.cluster = run.cluster;
+      st.min_row = run.row;
+      st.min_col = run.begin;
+      st.max_col = run.end - 1;
+    }
+    st.n_pixels += run.end - run.begin;
+    st.max_row = run.row;
+    st.min_col = std::min(st.min_col, run.begin);
+    st.max_col = std::max(st.max_col, run.end - 1);
   }
   return n;
 }

@@ -301,10 +301,10 @@ TEST(LabelClusterComponents, SplitsClustersIntoEightConnectedComponents) {
   EXPECT_EQ(pair.max_col, 4);
 }
 
-TEST(LabelClusterComponents, GivesTheSameLabelsAsTheGeneralLabellerOnRandomClusters) {
-  // The decision tree (kTransitive) skips neighbours that an equivalence has joined already;
-  // on blotchy random cluster images (every 8-neighbour configuration occurs) it must label
-  // exactly as the labeller that tests all four.
+TEST(LabelClusterComponents, GivesTheSameLabelsAsThePixelLabellerOnRandomClusters) {
+  // The run-based labelling must give exactly the labels (and raster numbering) of the
+  // pixel-by-pixel union-find on blotchy random cluster images, where every 8-neighbour
+  // configuration occurs, and stats that agree with the labels.
   std::mt19937 rng(7);
   for (int trial = 0; trial < 20; ++trial) {
     cv::Mat ids(37, 53, CV_32S);
@@ -313,16 +313,27 @@ TEST(LabelClusterComponents, GivesTheSameLabelsAsTheGeneralLabellerOnRandomClust
       for (int c = 0; c < ids.cols; ++c)
         ids.at<int>(r, c) = (c > 0 && rng() % 3 != 0) ? ids.at<int>(r, c - 1) : cluster(rng);
     const int* id = ids.ptr<int>();
-    std::vector<int> tree(ids.total()), general(ids.total());
-    auto active = [&](int i) { return id[i] >= 0; };
-    auto same = [&](int i, int j) { return id[i] == id[j]; };
-    const int n_tree = detail::LabelComponents8<true>(ids.cols, 0, ids.rows, 0, ids.cols, active,
-                                                      same, tree.data());
-    const int n_general = detail::LabelComponents8<false>(ids.cols, 0, ids.rows, 0, ids.cols,
-                                                          active, same, general.data());
-    ASSERT_EQ(n_tree, n_general);
-    ASSERT_GT(n_tree, 20);
-    EXPECT_EQ(tree, general);
+    std::vector<int> pixel(ids.total());
+    const int n_pixel = detail::LabelComponents8(
+        ids.cols, 0, ids.rows, 0, ids.cols, [&](int i) { return id[i] >= 0; },
+        [&](int i, int j) { return id[i] == id[j]; }, pixel.data());
+    cv::Mat comp;
+    std::vector<ComponentStats> stats;
+    ASSERT_EQ(LabelClusterComponents(ids, &comp, &stats), n_pixel);
+    ASSERT_GT(n_pixel, 20);
+    EXPECT_EQ(std::vector<int>(comp.begin<int>(), comp.end<int>()), pixel);
+    std::vector<int> count(static_cast<std::size_t>(n_pixel), 0);
+    for (int r = 0; r < ids.rows; ++r)
+      for (int c = 0; c < ids.cols; ++c) {
+        const int l = comp.at<int>(r, c);
+        if (l < 0) continue;
+        const ComponentStats& s = stats[static_cast<std::size_t>(l)];
+        ++count[static_cast<std::size_t>(l)];
+        EXPECT_EQ(s.cluster, ids.at<int>(r, c));
+        EXPECT_TRUE(r >= s.min_row && r <= s.max_row && c >= s.min_col && c <= s.max_col);
+      }
+    for (int l = 0; l < n_pixel; ++l)
+      EXPECT_EQ(stats[static_cast<std::size_t>(l)].n_pixels, count[static_cast<std::size_t>(l)]);
   }
 }
 
