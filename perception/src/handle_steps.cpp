@@ -223,12 +223,16 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
   // candidates are gathered again around the current line.
   const double margin = 2.0 * t;
   const double ox = x(0), oy = y(0);
-  double reach2 = 0.0;  // P^2
-  for (std::size_t i = 0; i < n; ++i) {
-    const double ex = static_cast<double>(x(i)) - ox, ey = static_cast<double>(y(i)) - oy;
-    reach2 = std::max(reach2, ex * ex + ey * ey);
+  float reach2 = 0.0f;  // P^2 (float, so the loop vectorizes; widened below for its rounding)
+  {
+    const float fox = x(0), foy = y(0);
+#pragma omp simd reduction(max : reach2)
+    for (std::size_t i = 0; i < n; ++i) {
+      const float ex = x(i) - fox, ey = y(i) - foy;
+      reach2 = std::max(reach2, ex * ex + ey * ey);
+    }
   }
-  const double reach = std::sqrt(reach2);
+  const double reach = 1.0001 * std::sqrt(static_cast<double>(reach2)) + 1e-6;
   // The residual spread is taken on every stride-th point; (ux, uy) are those candidates. The
   // candidates are kept as float coordinates relative to their mean (gx, gy), contiguous, so
   // that the refinements' sums (MomentsWithin) vectorize without losing the door's millimetres.
@@ -241,18 +245,25 @@ bool FitDoorLine(const std::vector<Eigen::Vector2f>& points, const DoorLineOptio
     ref_nx = nx;
     ref_ny = ny;
     ref_d = d;
-    candidates.clear();
-    sampled.clear();
-    std::size_t next_sample = 0;
-    double sx = 0.0, sy = 0.0;
+    // Branch-free compaction of the points within t + margin (in float: its rounding is far
+    // below the margin), then every stride-th point's test again for the sample.
+    const float fnx = static_cast<float>(nx), fny = static_cast<float>(ny);
+    const float fd = static_cast<float>(d), reach_t = static_cast<float>(t + margin);
+    candidates.resize(n);
+    std::size_t m_in = 0;
     for (std::size_t i = 0; i < n; ++i) {
-      const bool sample = i == next_sample;
-      if (sample) next_sample += stride;
-      if (std::fabs(nx * x(i) + ny * y(i) - d) >= t + margin) continue;
-      candidates.push_back(static_cast<std::uint32_t>(i));
+      candidates[m_in] = static_cast<std::uint32_t>(i);
+      m_in += std::fabs(fnx * x(i) + fny * y(i) - fd) < reach_t ? 1 : 0;
+    }
+    candidates.resize(m_in);
+    sampled.clear();
+    for (std::size_t i = 0; i < n; i += stride)
+      if (std::fabs(fnx * x(i) + fny * y(i) - fd) < reach_t)
+        sampled.push_back(static_cast<std::uint32_t>(i));
+    double sx = 0.0, sy = 0.0;
+    for (const std::uint32_t i : candidates) {
       sx += x(i);
       sy += y(i);
-      if (sample) sampled.push_back(static_cast<std::uint32_t>(i));
     }
     const double m = std::max<std::size_t>(1, candidates.size());
     gx = sx / m;
