@@ -318,20 +318,20 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
   MeanShift1D(offset, options.mean_shift, &mean_shift_);
   const MeanShiftResult& ms = mean_shift_;
   int* cid = result.cluster_ids.ptr<int>();
-  for (int k = 0; k < n; ++k)
-    cid[pixel[static_cast<std::size_t>(k)]] = ms.labels[static_cast<std::size_t>(k)];
-  result.cluster_offsets_m = ms.modes_m;
-  result.cluster_counts = ms.counts;
   // The door cluster holds most of the RANSAC inliers.
   {
     std::vector<int> votes(ms.modes_m.size(), 0);
     const float t = static_cast<float>(options.door.inlier_threshold_m);
-    for (int k = 0; k < n; ++k)
-      if (std::fabs(offset[static_cast<std::size_t>(k)]) < t)
-        ++votes[static_cast<std::size_t>(ms.labels[static_cast<std::size_t>(k)])];
+    for (int k = 0; k < n; ++k) {
+      const int label = ms.labels[static_cast<std::size_t>(k)];
+      cid[pixel[static_cast<std::size_t>(k)]] = label;
+      votes[static_cast<std::size_t>(label)] += std::fabs(offset[static_cast<std::size_t>(k)]) < t;
+    }
     result.door_cluster =
         static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
   }
+  result.cluster_offsets_m = ms.modes_m;
+  result.cluster_counts = ms.counts;
   const int significant = static_cast<int>(std::count_if(
       ms.counts.begin(), ms.counts.end(), [&](int c) { return c >= options.min_handle_points; }));
   result.timings.mean_shift_ms = MsSince(t0);
@@ -396,29 +396,50 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
   }
   // Flood from it through every candidate pixel: the candidate components that touch it in the
   // image join it; pieces joined only across a 3-D jump are judged by the speck rejection below.
-  auto flood = [&](auto&& eligible) {
+  // Visits the 8 neighbours of queue[from..] (and of what joins), adding the eligible ones; the
+  // neighbours found not eligible are appended to *rejected when given. Returns the count added.
+  const int neighbour[8] = {-cols - 1, -cols, -cols + 1, -1, 1, cols - 1, cols, cols + 1};
+  auto flood = [&](std::size_t from, auto&& eligible, std::vector<int>* rejected) {
     int added = 0;
-    for (std::size_t q = 0; q < queue.size(); ++q) {
+    auto visit = [&](int j) {
+      if (hp[j]) return;
+      if (!eligible(j)) {
+        if (rejected) rejected->push_back(j);
+        return;
+      }
+      hp[j] = 255;
+      queue.push_back(j);
+      ++added;
+    };
+    for (std::size_t q = from; q < queue.size(); ++q) {
       const int i = queue[q], r = i / cols, c = i % cols;
+      if (r > 0 && r + 1 < rows && c > 0 && c + 1 < cols) {
+        for (const int o : neighbour) visit(i + o);
+        continue;
+      }
       for (int rr = std::max(0, r - 1); rr <= std::min(rows - 1, r + 1); ++rr)
-        for (int cc = std::max(0, c - 1); cc <= std::min(cols - 1, c + 1); ++cc) {
-          const int j = rr * cols + cc;
-          if (hp[j] || !eligible(j)) continue;
-          hp[j] = 255;
-          queue.push_back(j);
-          ++added;
-        }
+        for (int cc = std::max(0, c - 1); cc <= std::min(cols - 1, c + 1); ++cc)
+          if (rr != r || cc != c) visit(rr * cols + cc);
     }
     return added;
   };
+  // The merge's rejected neighbours: every pixel next to the region that is not in it, where
+  // the growth below starts (it need not visit the region's inside again).
+  std::vector<int>& frontier = frontier_;
+  frontier.clear();
+  bool have_frontier = false;
   if (options.merge_adjacent_components) {
     std::vector<char> merged(stats.size(), 0);
     merged[static_cast<std::size_t>(largest)] = 1;
-    flood([&](int j) {
-      if (comp[j] < 0 || !is_candidate[static_cast<std::size_t>(comp[j])]) return false;
-      merged[static_cast<std::size_t>(comp[j])] = 1;
-      return true;
-    });
+    flood(
+        0,
+        [&](int j) {
+          if (comp[j] < 0 || !is_candidate[static_cast<std::size_t>(comp[j])]) return false;
+          merged[static_cast<std::size_t>(comp[j])] = 1;
+          return true;
+        },
+        &frontier);
+    have_frontier = true;
     result.confidence.n_merged_components =
         static_cast<int>(std::count(merged.begin(), merged.end(), 1)) - 1;
   }
@@ -469,15 +490,27 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
       const double extent_m = std::max({a_hi - a_lo, u_hi - u_lo, 1e-3});
       const double px_per_m = std::max(r1 - r0, c1 - c0) / extent_m;
       const int m = static_cast<int>(std::ceil(2.0 * g * px_per_m)) + 1;
-      for (int r = std::max(0, r0 - m); r <= std::min(rows - 1, r1 + m); ++r)
-        for (int c = std::max(0, c0 - m); c <= std::min(cols - 1, c1 + m); ++c) {
-          const int i = r * cols + c;
-          if (cid[i] != door_cluster || !in_window(i)) continue;
-          // The nearest bin, b = round(o / kBin), as a truncation of a non-negative value.
-          const float shifted = offset_of(i) / static_cast<float>(kBin) + (half + 0.5f);
-          if (shifted >= 0.0f && shifted < 2 * half + 1)
-            hist[static_cast<std::size_t>(shifted)] += 1.0;
+      // Per row, first every pixel's bin (-1: not counted) in a branch-free loop, then the
+      // counts. The bin is round(o / kBin) + half, as a truncation of a non-negative value.
+      const int c_lo = std::max(0, c0 - m), c_hi = std::min(cols - 1, c1 + m);
+      std::vector<int>& bins = bins_;
+      bins.resize(static_cast<std::size_t>(c_hi - c_lo + 1));
+      const float per_bin = static_cast<float>(1.0 / kBin), top = 2.0f * half + 1.0f;
+      for (int r = std::max(0, r0 - m); r <= std::min(rows - 1, r1 + m); ++r) {
+        const int base = r * cols;
+        for (int c = c_lo; c <= c_hi; ++c) {
+          const int i = base + c;
+          const float a = ax * p[i][0] + ay * p[i][1], z = p[i][2];
+          const float shifted = offset_of(i) * per_bin + (half + 0.5f);
+          const bool counted = cid[i] == door_cluster && a >= wa_lo && a <= wa_hi && z >= wu_lo &&
+                               z <= wu_hi && shifted >= 0.0f && shifted < top;
+          // Clamped first: a NaN point (never counted) must not reach the conversion.
+          const int b = static_cast<int>(std::min(std::max(shifted, 0.0f), top - 1.0f));
+          bins[static_cast<std::size_t>(c - c_lo)] = counted ? b : -1;
         }
+        for (const int b : bins)
+          if (b >= 0) hist[static_cast<std::size_t>(b)] += 1.0;
+      }
       auto at = [&](int b) {  // 3-bin smoothing
         double v = 0;
         for (int d = -1; d <= 1; ++d)
@@ -507,12 +540,25 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
     result.confidence.grow_band_m[1] = std::isfinite(band_hi) ? band_hi : 0.0;
     const float tau_f = static_cast<float>(tau);
     const float band_lo_f = static_cast<float>(band_lo), band_hi_f = static_cast<float>(band_hi);
-    const int grown = flood([&](int i) {
+    auto grows = [&](int i) {
       if (cid[i] != door_cluster) return false;
       const float o = offset_of(i);
       if (o < tau_f && !(o >= band_lo_f && o <= band_hi_f)) return false;
       return in_window(i);
-    });
+    };
+    int grown = 0;
+    if (have_frontier) {
+      const std::size_t from = queue.size();
+      for (const int j : frontier)
+        if (!hp[j] && grows(j)) {
+          hp[j] = 255;
+          queue.push_back(j);
+          ++grown;
+        }
+      grown += flood(from, grows, nullptr);
+    } else {
+      grown = flood(0, grows, nullptr);
+    }
     result.confidence.n_grown_points = grown;
   }
   RejectSpecks(pts, handle_pixels, options.specks, &result.handle_mask,

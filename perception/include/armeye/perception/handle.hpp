@@ -204,7 +204,7 @@ class HandleFinder {
   std::vector<int> pixel_;  // finite point k sits at pixel index pixel_[k]
   std::vector<Eigen::Vector2f> xy_, behind_, door_xy_;
   std::vector<float> offset_;
-  std::vector<int> queue_;
+  std::vector<int> queue_, frontier_, bins_;
   std::vector<char> flags_;
   std::vector<Eigen::Vector3f> handle_points_;
   std::vector<float> noise_scratch_;
