@@ -70,3 +70,11 @@ plane_merge_float_m: 0.01
 plane_merge_front_ring_fraction: 0.85
 plane_merge_front_min_share: 0.2
 plane_merge_front_max_rise_m: 0.03
+# seeds holding two box tops of different heights are split (seen from above: flat plateaus of
+# the largest height above the dominant plane on a grid of plane_plateau_cell_m cells, grouped by
+# height where they rise by plane_plateau_min_step_m or more, each group's eroded plateaus
+# covering plane_plateau_min_area_m2, the lower ones not walled in; docs/seg.md, session 12;
+# plane_plateau_cell_m 0 = off)
+plane_plateau_cell_m: 0.005
+plane_plateau_min_area_m2: 0.0003
+plane_plateau_min_step_m: 0.01

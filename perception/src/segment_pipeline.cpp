@@ -74,6 +74,9 @@ std::vector<ParamRef> Refs(SegmentParams& p) {
       {"plane_merge_front_ring_fraction", &p.plane_merge_front_ring_fraction, nullptr, nullptr},
       {"plane_merge_front_min_share", &p.plane_merge_front_min_share, nullptr, nullptr},
       {"plane_merge_front_max_rise_m", &p.plane_merge_front_max_rise_m, nullptr, nullptr},
+      {"plane_plateau_cell_m", &p.plane_plateau_cell_m, nullptr, nullptr},
+      {"plane_plateau_min_area_m2", &p.plane_plateau_min_area_m2, nullptr, nullptr},
+      {"plane_plateau_min_step_m", &p.plane_plateau_min_step_m, nullptr, nullptr},
       {"plane_neck_min_core_px", nullptr, &p.plane_neck_min_core_px, nullptr},
       {"keep_seed_component", nullptr, nullptr, &p.keep_seed_component},
       {"pairwise_depth", nullptr, nullptr, &p.pairwise_depth},
@@ -195,6 +198,13 @@ bool SegmentParams::IsValid(std::string* error) const {
     return fail(
         "plane_merge_float_m must be in [0, 1] m, plane_merge_front_ring_fraction and "
         "plane_merge_front_min_share in [0, 1], plane_merge_front_max_rise_m finite");
+  }
+  if (!(plane_plateau_cell_m >= 0 && plane_plateau_cell_m <= 0.1) ||
+      !(plane_plateau_min_area_m2 >= 0 && plane_plateau_min_area_m2 <= 1) ||
+      !(plane_plateau_min_step_m > 0 && plane_plateau_min_step_m <= 1)) {
+    return fail(
+        "plane_plateau_cell_m must be in [0, 0.1] m, plane_plateau_min_area_m2 in [0, 1] m^2 and "
+        "plane_plateau_min_step_m in (0, 1] m");
   }
   if (!(plane_merge_gap_px >= 1 && plane_merge_gap_px <= 50)) {
     return fail("plane_merge_gap_px must be in [1, 50]");

@@ -616,6 +616,242 @@ void MergeFrontedSeeds(const cv::Mat& height_m, const cv::Mat& depth_m, const cv
   JoinSeedsInto(into, r);
 }
 
+// Seeds holding two box tops (beyond the thesis: two objects of different heights pressed
+// together, whose common face shows no edge or crease, share one seed). Each seed is seen from
+// above: its points projected on the dominant plane (n . p + d = 0) onto a grid of `cell_m`
+// cells; the elevation of a cell is the largest height above the plane of the seed's points in
+// it (a vertical face adds its top edge's height to the cells of its foot), median-filtered over
+// the observed cells of its 3 x 3 neighbourhood (flying pixels at an occluding edge). A cell is
+// flat when every observed cell of its 3 x 3 neighbourhood is within flat = 0.4 min_step_m of it;
+// 4-connected flat cells form a plateau; its core is what a 3 x 3 erosion leaves (strips along a
+// slope have none and are dropped). A plateau is exposed when at least a quarter of its
+// 4-neighbour cells outside it are open: unobserved cells connected to the grid's border (the
+// outside of the footprint) or cells lower than it by more than flat. A mug's floor, walled in
+// by its sides, is not exposed. The exposed plateaus and the highest one are grouped by height
+// (sorted, a rise of `min_step_m` or more starts a new group); a group whose cores cover less
+// than `min_area_m2` is dropped. With two or more groups left, each group's region is its
+// plateaus plus the observed cells within 2 cells of them and within flat of its height (its
+// largest plateau's), and every seed pixel goes to the group whose region is nearest in the top
+// view; pixels whose nearest two regions are within 2 cells of the same distance join neither
+// (the cut decides them). A seed stays whole when a group would get fewer than `min_seed_px`
+// pixels; the group with the most pixels keeps the id, the others get ids after r->objects.
+// points_camera: CV_32FC3 (NaN = none); cell_m <= 0 = off.
+void SplitSeedsAtPlateaus(const cv::Mat& points_camera, const Eigen::Vector4d& plane, double cell_m,
+                          double min_area_m2, double min_step_m, int min_seed_px, SeedResult* r) {
+  if (!(cell_m > 0) || r->objects < 1) return;
+  constexpr int kMaxCells = 400;  // grid side cap (2 m at 5 mm)
+  const Eigen::Vector3d n = plane.head<3>().normalized();
+  const Eigen::Vector3d e_u = (std::abs(n.x()) < 0.9 ? n.cross(Eigen::Vector3d::UnitX())
+                                                     : n.cross(Eigen::Vector3d::UnitY()))
+                                  .normalized();
+  const Eigen::Vector3d e_v = n.cross(e_u);
+  const double flat_m = 0.4 * min_step_m;
+  const double min_cells = min_area_m2 / (cell_m * cell_m);
+  const int n_seeds = r->objects;
+  int next_id = n_seeds;
+  for (int id = 1; id <= n_seeds; ++id) {
+    // The seed's pixels and their top-view coordinates.
+    struct Px {
+      int x, y;
+      double u, v, h;
+    };
+    std::vector<Px> px;
+    for (int y = 0; y < r->seeds.rows; ++y) {
+      const std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
+      const cv::Vec3f* p = points_camera.ptr<cv::Vec3f>(y);
+      for (int x = 0; x < r->seeds.cols; ++x) {
+        if (s[x] != id || !std::isfinite(p[x][2])) continue;
+        const Eigen::Vector3d q(p[x][0], p[x][1], p[x][2]);
+        px.push_back({x, y, e_u.dot(q), e_v.dot(q), n.dot(q) + plane[3]});
+      }
+    }
+    if (static_cast<int>(px.size()) < 2 * min_seed_px) continue;
+    double u0 = px[0].u, v0 = px[0].v, u1 = u0, v1 = v0;
+    for (const Px& q : px) {
+      u0 = std::min(u0, q.u), u1 = std::max(u1, q.u);
+      v0 = std::min(v0, q.v), v1 = std::max(v1, q.v);
+    }
+    // One unobserved cell of margin on every side (the outside reaches the border).
+    const int gw = static_cast<int>((u1 - u0) / cell_m) + 3;
+    const int gh = static_cast<int>((v1 - v0) / cell_m) + 3;
+    if (gw > kMaxCells || gh > kMaxCells) continue;
+    auto cell_of = [&](const Px& q) {
+      return cv::Point(static_cast<int>((q.u - u0) / cell_m) + 1,
+                       static_cast<int>((q.v - v0) / cell_m) + 1);
+    };
+    const float kNone = -std::numeric_limits<float>::infinity();
+    cv::Mat top(gh, gw, CV_32F, cv::Scalar(kNone));
+    for (const Px& q : px) {
+      float& t = top.at<float>(cell_of(q));
+      t = std::max(t, static_cast<float>(q.h));
+    }
+    cv::Mat elev(gh, gw, CV_32F, cv::Scalar(kNone));
+    cv::Mat observed(gh, gw, CV_8U, cv::Scalar(0));
+    for (int y = 1; y < gh - 1; ++y) {
+      for (int x = 1; x < gw - 1; ++x) {
+        if (top.at<float>(y, x) == kNone) continue;
+        float v[9];
+        int k = 0;
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            const float t = top.at<float>(y + dy, x + dx);
+            if (t != kNone) v[k++] = t;
+          }
+        }
+        std::nth_element(v, v + k / 2, v + k);
+        elev.at<float>(y, x) = v[k / 2];
+        observed.at<std::uint8_t>(y, x) = 255;
+      }
+    }
+    cv::Mat flat(gh, gw, CV_8U, cv::Scalar(0));
+    for (int y = 1; y < gh - 1; ++y) {
+      for (int x = 1; x < gw - 1; ++x) {
+        const float e = elev.at<float>(y, x);
+        if (e == kNone) continue;
+        bool ok = true;
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            const float f = elev.at<float>(y + dy, x + dx);
+            if (f != kNone && std::abs(f - e) > flat_m) ok = false;
+          }
+        }
+        flat.at<std::uint8_t>(y, x) = ok ? 255 : 0;
+      }
+    }
+    // The outside: unobserved cells 8-connected to the border.
+    cv::Mat outside = ConnectedTo(observed == 0, [&] {
+      cv::Mat border(gh, gw, CV_8U, cv::Scalar(0));
+      cv::rectangle(border, cv::Rect(0, 0, gw, gh), cv::Scalar(255), 1);
+      return border;
+    }());
+    cv::Mat cc, st, ce;
+    const int nc = cv::connectedComponentsWithStats(flat, cc, st, ce, 4, CV_32S);
+    struct Plateau {
+      int label;
+      float height_m;
+      bool exposed;
+      int core_cells;
+    };
+    std::vector<Plateau> plateaus;
+    for (int c = 1; c < nc; ++c) {
+      const cv::Mat in = cc == c;
+      std::vector<float> hs;
+      for (int y = 0; y < gh; ++y) {
+        for (int x = 0; x < gw; ++x) {
+          if (in.at<std::uint8_t>(y, x)) hs.push_back(elev.at<float>(y, x));
+        }
+      }
+      std::nth_element(hs.begin(), hs.begin() + static_cast<std::ptrdiff_t>(hs.size() / 2),
+                       hs.end());
+      cv::Mat grown;
+      cv::dilate(in, grown, cv::getStructuringElement(cv::MORPH_CROSS, cv::Size(3, 3)));
+      const cv::Mat rim = grown & ~in;
+      const int rim_cells = cv::countNonZero(rim);
+      const float h_med = hs[hs.size() / 2];
+      const cv::Mat open = outside | (observed & (elev < h_med - flat_m));
+      const bool exposed = rim_cells > 0 && 4 * cv::countNonZero(rim & open) >= rim_cells;
+      cv::Mat core;
+      cv::erode(in, core, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)),
+                cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+      const int core_cells = cv::countNonZero(core);
+      if (core_cells > 0) plateaus.push_back({c, h_med, exposed, core_cells});
+    }
+    if (plateaus.size() < 2) continue;
+    std::sort(plateaus.begin(), plateaus.end(),
+              [](const Plateau& a, const Plateau& b) { return a.height_m < b.height_m; });
+    const float highest = plateaus.back().height_m;
+    std::vector<int> group_of(static_cast<std::size_t>(nc), -1);
+    int groups = 0;
+    float last_h = 0;
+    for (const Plateau& p : plateaus) {
+      if (!p.exposed && p.height_m != highest) continue;
+      if (groups == 0 || p.height_m - last_h >= min_step_m) ++groups;
+      group_of[static_cast<std::size_t>(p.label)] = groups - 1;
+      last_h = p.height_m;
+    }
+    // Groups covering less than min_area_m2 in all are no top: their plateaus join no group.
+    std::vector<int> core_of(static_cast<std::size_t>(nc), 0);
+    for (const Plateau& p : plateaus) core_of[static_cast<std::size_t>(p.label)] = p.core_cells;
+    std::vector<int> group_cells(static_cast<std::size_t>(groups), 0);
+    for (int c = 1; c < nc; ++c) {
+      const int g = group_of[static_cast<std::size_t>(c)];
+      if (g >= 0) group_cells[static_cast<std::size_t>(g)] += core_of[static_cast<std::size_t>(c)];
+    }
+    std::vector<int> renumber(static_cast<std::size_t>(groups), -1);
+    int kept = 0;
+    for (int g = 0; g < groups; ++g) {
+      if (group_cells[static_cast<std::size_t>(g)] >= min_cells)
+        renumber[static_cast<std::size_t>(g)] = kept++;
+    }
+    for (int& g : group_of) {
+      if (g >= 0) g = renumber[static_cast<std::size_t>(g)];
+    }
+    groups = kept;
+    if (groups < 2) continue;
+    // Each group's region: its plateaus and the observed cells within 2 cells of them and within
+    // 0.4 min_step_m of the group's height (its largest plateau's): the cells beside a step, not
+    // flat themselves. The top-view distance (cells) of every cell to it.
+    std::vector<float> group_h(static_cast<std::size_t>(groups), 0.0f);
+    std::vector<int> group_best(static_cast<std::size_t>(groups), -1);
+    for (const Plateau& p : plateaus) {
+      const int g = group_of[static_cast<std::size_t>(p.label)];
+      if (g >= 0 && p.core_cells > group_best[static_cast<std::size_t>(g)]) {
+        group_best[static_cast<std::size_t>(g)] = p.core_cells;
+        group_h[static_cast<std::size_t>(g)] = p.height_m;
+      }
+    }
+    std::vector<cv::Mat> dist(static_cast<std::size_t>(groups));
+    for (int g = 0; g < groups; ++g) {
+      cv::Mat in_g(gh, gw, CV_8U, cv::Scalar(0));
+      for (int y = 0; y < gh; ++y) {
+        for (int x = 0; x < gw; ++x) {
+          if (group_of[static_cast<std::size_t>(cc.at<int>(y, x))] == g)
+            in_g.at<std::uint8_t>(y, x) = 255;
+        }
+      }
+      const float hg = group_h[static_cast<std::size_t>(g)];
+      cv::Mat reach;
+      cv::dilate(in_g, reach, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+      const cv::Mat region =
+          in_g | (reach & observed & (elev > hg - flat_m) & (elev < hg + flat_m));
+      cv::distanceTransform(region == 0, dist[static_cast<std::size_t>(g)], cv::DIST_L2,
+                            cv::DIST_MASK_PRECISE);
+    }
+    std::vector<int> part(px.size(), -1);
+    std::vector<int> part_px(static_cast<std::size_t>(groups), 0);
+    for (std::size_t i = 0; i < px.size(); ++i) {
+      const cv::Point c = cell_of(px[i]);
+      int best = 0;
+      float d_best = std::numeric_limits<float>::infinity(), d_second = d_best;
+      for (int g = 0; g < groups; ++g) {
+        const float d = dist[static_cast<std::size_t>(g)].at<float>(c);
+        if (d < d_best) {
+          d_second = d_best;
+          d_best = d;
+          best = g;
+        } else if (d < d_second) {
+          d_second = d;
+        }
+      }
+      if (d_second - d_best < 2.0f) continue;
+      part[i] = best;
+      ++part_px[static_cast<std::size_t>(best)];
+    }
+    if (*std::min_element(part_px.begin(), part_px.end()) < min_seed_px) continue;
+    // The group holding the most pixels keeps the id.
+    const int keep =
+        static_cast<int>(std::max_element(part_px.begin(), part_px.end()) - part_px.begin());
+    std::vector<int> new_id(static_cast<std::size_t>(groups), 0);
+    for (int g = 0; g < groups; ++g)
+      new_id[static_cast<std::size_t>(g)] = g == keep ? id : ++next_id;
+    for (std::size_t i = 0; i < px.size(); ++i) {
+      r->seeds.at<std::uint16_t>(px[i].y, px[i].x) =
+          static_cast<std::uint16_t>(part[i] < 0 ? 0 : new_id[static_cast<std::size_t>(part[i])]);
+    }
+  }
+  r->objects = next_id;
+}
+
 // Holes of the split: a 4-connected component of unlabelled pixels (labels == 0, and regions of
 // labels 1..n-1 smaller than min_seed_px, which would seed nothing) that lies inside the image,
 // consists of candidates only (above the support) and borders exactly one region is cut out by
@@ -882,6 +1118,8 @@ SeedResult DetectSeedsOnPlane(const cv::Mat& depth_m, const PinholeCamera& camer
   MergeFrontedSeeds(height_m, depth_m, candidates, params.plane_merge_gap_px,
                     params.plane_merge_float_m, params.plane_merge_front_ring_fraction,
                     params.plane_merge_front_min_share, params.plane_merge_front_max_rise_m, &r);
+  SplitSeedsAtPlateaus(pts, dominant, params.plane_plateau_cell_m, params.plane_plateau_min_area_m2,
+                       params.plane_plateau_min_step_m, params.min_seed_px, &r);
   return r;
 }
 

@@ -171,6 +171,8 @@ cv::Mat CupDepth(const PinholeCamera& cam, double inner_m, std::uint32_t seed) {
 
 TEST(DetectSeedsOnPlane, JoinsAFloorSeenThroughAnOpeningToItsObject) {
   // The well's floor, 1.5 cm high, is enclosed by the wall and lower than it: the cup's inside.
+  // Seen from above it is a flat top walled in by the higher wall, which the plateau split
+  // (SplitsASeedHoldingTwoFlatTopsOfDifferentHeights) leaves whole.
   const PinholeCamera cam = SmallCamera();
   const SegmentParams p;
   const SeedResult r = PlaneSeeds(cam, Compute(cam, CupDepth(cam, 0.015, 7), p), p);
@@ -244,6 +246,52 @@ TEST(DetectSeedsOnPlane, KeepsTheLowRimOfAFlatObjectFreeWhenTheGapStartsAtItsLow
   ASSERT_EQ(on.objects, 1);
   EXPECT_LT(cv::countNonZero(on.seeds(rim_inside) == kBackgroundSeed), hard_off / 10);
   EXPECT_EQ(on.seeds.at<std::uint16_t>(20, 20), kBackgroundSeed);  // the table far away
+}
+
+// Two boxes pressed together (x 90 .. 155 and 155 .. 220), `low_m` and `high_m` high, the higher
+// one's top rising smoothly over `rise_px` inside its outline (no depth step, only weak creases:
+// one seed without the split), the outer sides ramping into the table over 15 px. Seen from above,
+// the seed holds two flat tops.
+cv::Mat TwoTopsDepth(const PinholeCamera& cam, double low_m, double high_m, double rise_px,
+                     std::uint32_t seed) {
+  const cv::Rect both(90, 80, 130, 70), high(155, 80, 65, 70);
+  return TableDepth(
+      cam,
+      [&](int x, int y) {
+        return low_m * Ramp(x, y, both, 15.0) +
+               (high_m - low_m) * Ramp(x, y, high, rise_px) * Ramp(x, y, both, 15.0);
+      },
+      seed);
+}
+
+TEST(DetectSeedsOnPlane, SplitsASeedHoldingTwoFlatTopsOfDifferentHeights) {
+  const PinholeCamera cam = SmallCamera();
+  const cv::Mat depth = TwoTopsDepth(cam, 0.04, 0.08, 30.0, 10);
+  SegmentParams p;
+  const Features f = Compute(cam, depth, p);
+  SegmentParams off = p;
+  off.plane_plateau_cell_m = 0;
+  ASSERT_EQ(PlaneSeeds(cam, f, off).objects, 1);  // the creases do not cut the seed
+  const SeedResult r = PlaneSeeds(cam, f, p);
+  ASSERT_EQ(r.objects, 2);
+  const std::uint16_t low = r.seeds.at<std::uint16_t>(115, 120);
+  const std::uint16_t high = r.seeds.at<std::uint16_t>(115, 190);
+  EXPECT_TRUE(low == 1 || low == 2);
+  EXPECT_TRUE(high == 1 || high == 2);
+  EXPECT_NE(low, high);
+  // Each new seed stays on its own side of the rise (x 155 .. 185).
+  EXPECT_EQ(cv::countNonZero(r.seeds(cv::Rect(0, 0, 155, 240)) == high), 0);
+  EXPECT_EQ(cv::countNonZero(r.seeds(cv::Rect(185, 0, 135, 240)) == low), 0);
+  EXPECT_GT(cv::countNonZero(r.seeds == high), 1000);
+  EXPECT_GT(cv::countNonZero(r.seeds == low), 2000);
+}
+
+TEST(DetectSeedsOnPlane, KeepsTwoTopsLessThanTheMinimumStepApartInOneSeed) {
+  // Tops 4 and 4.6 cm high, the rise over 4 px: one object with a slightly higher half.
+  const PinholeCamera cam = SmallCamera();
+  const cv::Mat depth = TwoTopsDepth(cam, 0.04, 0.046, 4.0, 11);
+  const SegmentParams p;
+  EXPECT_EQ(PlaneSeeds(cam, Compute(cam, depth, p), p).objects, 1);
 }
 
 TEST(DetectSeedsOnPlane, DropsSpecksSmallerThanTheMinimumSeed) {

@@ -128,6 +128,14 @@ struct SegmentParams {
   /// ... and whose median height exceeds that of the seed's ring pixels by less than this (an
   /// apple standing in a bowl rises above it).
   double plane_merge_front_max_rise_m = 0.03;
+  /// Seeds holding two box tops of different heights are split (seen from above: flat plateaus
+  /// of the largest height above the dominant plane on a grid of plane_plateau_cell_m cells,
+  /// grouped by height where they rise by plane_plateau_min_step_m or more, each group's eroded
+  /// plateaus covering plane_plateau_min_area_m2, the lower ones not walled in; docs/seg.md,
+  /// session 12). plane_plateau_cell_m 0 = off.
+  double plane_plateau_cell_m = 0.005;
+  double plane_plateau_min_area_m2 = 0.0003;
+  double plane_plateau_min_step_m = 0.01;
   /// Support-plane inliers farther than this from every candidate are hard background too
   /// (< 0 = off: background only by band_px, as kContours). Keeps the cut off shadows beside the
   /// objects; 5 px is the training half's best (4 px loses the objects' bases and, in the
