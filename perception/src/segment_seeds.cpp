@@ -649,22 +649,23 @@ void SplitSeedsAtPlateaus(const cv::Mat& points_camera, const Eigen::Vector4d& p
   const double min_cells = min_area_m2 / (cell_m * cell_m);
   const int n_seeds = r->objects;
   int next_id = n_seeds;
-  for (int id = 1; id <= n_seeds; ++id) {
-    // The seed's pixels and their top-view coordinates.
-    struct Px {
-      int x, y;
-      double u, v, h;
-    };
-    std::vector<Px> px;
-    for (int y = 0; y < r->seeds.rows; ++y) {
-      const std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
-      const cv::Vec3f* p = points_camera.ptr<cv::Vec3f>(y);
-      for (int x = 0; x < r->seeds.cols; ++x) {
-        if (s[x] != id || !std::isfinite(p[x][2])) continue;
-        const Eigen::Vector3d q(p[x][0], p[x][1], p[x][2]);
-        px.push_back({x, y, e_u.dot(q), e_v.dot(q), n.dot(q) + plane[3]});
-      }
+  // Every seed's pixels with a point and their top-view coordinates, in one pass.
+  struct Px {
+    int x, y;
+    double u, v, h;
+  };
+  std::vector<std::vector<Px>> pixels_of(static_cast<std::size_t>(n_seeds + 1));
+  for (int y = 0; y < r->seeds.rows; ++y) {
+    const std::uint16_t* s = r->seeds.ptr<std::uint16_t>(y);
+    const cv::Vec3f* p = points_camera.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < r->seeds.cols; ++x) {
+      if (s[x] == 0 || s[x] == kBackgroundSeed || !std::isfinite(p[x][2])) continue;
+      const Eigen::Vector3d q(p[x][0], p[x][1], p[x][2]);
+      pixels_of[s[x]].push_back({x, y, e_u.dot(q), e_v.dot(q), n.dot(q) + plane[3]});
     }
+  }
+  for (int id = 1; id <= n_seeds; ++id) {
+    const std::vector<Px>& px = pixels_of[static_cast<std::size_t>(id)];
     if (static_cast<int>(px.size()) < 2 * min_seed_px) continue;
     double u0 = px[0].u, v0 = px[0].v, u1 = u0, v1 = v0;
     for (const Px& q : px) {
