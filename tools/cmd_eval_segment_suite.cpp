@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -35,6 +36,7 @@ struct SuiteOptions {
   std::string params;
   std::string oneclick_params;
   std::string only;
+  std::string depth_cache;
   std::vector<std::string> ch4_set;  // name=value overrides of OneClickOptions
   bool json = false;
 };
@@ -46,6 +48,32 @@ void ApplyOneClickSetting(const std::string& kv, OneClickOptions* o) {
   if (!SetOneClickOption(o, key, v, &error))
     throw std::runtime_error("eval segment-suite: --ch4-set: " + error +
                              " (configs/oneclick_params.yaml lists the keys)");
+}
+
+// The reconstructed-depth cache (--depth-cache), the format of `eval segment --suite
+// --depth-cache` (one folder serves both): raw CV_32F (depth in metres, NaN unknown, or its
+// confidence 0..1) after two int32 (width, height); <scan>.f32 and <scan>.conf.f32 per scan,
+// valid for the depth code that wrote them.
+void WriteDepthCache(const fs::path& path, const cv::Mat& m) {
+  std::ofstream f(path, std::ios::binary);
+  const std::int32_t wh[2] = {m.cols, m.rows};
+  f.write(reinterpret_cast<const char*>(wh), sizeof wh);
+  const cv::Mat c = m.isContinuous() ? m : m.clone();
+  f.write(reinterpret_cast<const char*>(c.data), static_cast<std::streamsize>(c.total() * 4));
+  if (!f) throw std::runtime_error(path.string() + ": cannot write the depth cache");
+}
+
+cv::Mat ReadDepthCache(const fs::path& path, cv::Size expected) {
+  std::ifstream f(path, std::ios::binary);
+  std::int32_t wh[2] = {0, 0};
+  f.read(reinterpret_cast<char*>(wh), sizeof wh);
+  if (!f || wh[0] != expected.width || wh[1] != expected.height) {
+    throw std::runtime_error(path.string() + ": depth cache does not match the scan's camera size");
+  }
+  cv::Mat d(expected, CV_32F);
+  f.read(reinterpret_cast<char*>(d.data), static_cast<std::streamsize>(d.total() * 4));
+  if (!f) throw std::runtime_error(path.string() + ": truncated depth cache");
+  return d;
 }
 
 struct Series {
@@ -134,6 +162,7 @@ int RunSuite(const SuiteOptions& opt) {
   }
   if (scans.empty())
     throw std::runtime_error(opt.suite + ": no scan folders (with scan.yaml) found");
+  if (!opt.depth_cache.empty() && opt.depth != "gt") fs::create_directories(opt.depth_cache);
   std::vector<MethodSeries> stats(methods.size());
   nlohmann::json objects = nlohmann::json::array();
   if (!opt.json) {
@@ -156,10 +185,27 @@ int RunSuite(const SuiteOptions& opt) {
       in.depth_m = scan.ref().gt_depth_m;
       if (in.depth_m.empty()) throw std::runtime_error(dir.string() + ": no reference gt depth");
     } else {
-      const DepthResult d = ReconstructDepth(scan);
-      in.depth_m = d.depth_m;
-      in.confidence = d.confidence;  // ch3's seed_min_confidence; cropped into every window
-      in.camera = d.camera;
+      const fs::path cached = opt.depth_cache.empty()
+                                  ? fs::path()
+                                  : fs::path(opt.depth_cache) / (dir.filename().string() + ".f32");
+      const fs::path cached_conf =
+          opt.depth_cache.empty()
+              ? fs::path()
+              : fs::path(opt.depth_cache) / (dir.filename().string() + ".conf.f32");
+      if (!cached.empty() && fs::exists(cached) && fs::exists(cached_conf)) {
+        in.depth_m = ReadDepthCache(cached, scan.camera.size());
+        in.confidence = ReadDepthCache(cached_conf, scan.camera.size());
+        in.camera = scan.camera.Undistorted();  // the camera ReconstructDepth returns
+      } else {
+        const DepthResult d = ReconstructDepth(scan);
+        in.depth_m = d.depth_m;
+        in.confidence = d.confidence;  // ch3's seed_min_confidence; cropped into every window
+        in.camera = d.camera;
+        if (!cached.empty()) {
+          WriteDepthCache(cached, d.depth_m);
+          WriteDepthCache(cached_conf, d.confidence);
+        }
+      }
     }
     double max_id = 0;
     cv::minMaxLoc(scan.gt.labels, nullptr, &max_id);
@@ -334,6 +380,10 @@ void SetupEvalSegmentSuite(CLI::App& app, Run& run) {
   app.add_option("--ch4-set", opt->ch4_set,
                  "key=value: override one key of oneclick_params.yaml (repeatable; tune on --split "
                  "train)");
+  app.add_option("--depth-cache", opt->depth_cache,
+                 "--depth reconstruct: folder of reconstructed depth and confidence (<scan>.f32, "
+                 "<scan>.conf.f32; the format of `eval segment --depth-cache`), written when "
+                 "missing, read when present (delete it when the depth code changes)");
   app.add_flag("--json", opt->json, "Print one JSON object");
   app.footer(
       "Every object is segmented once per method from one click at its innermost pixel; an empty "
