@@ -57,6 +57,9 @@ concave_weight_scale: 0.5
 # occluding contours: edges with a depth step above depth_step_m (0 = off) weigh times the scale
 depth_step_m: 0.02
 depth_step_weight_scale: 0.1
+# other objects' chapter-3 plane seeds (segment_params.yaml) are hard background unless they hold
+# this share of the object seed (0 = off)
+other_seed_min_share: 0.02
 # distance metric learning (4.4, eqs. 4.12-4.17)
 dml_mu: 100
 dml_eta: 0.05

@@ -16,6 +16,7 @@ namespace armeye::oneclick_detail {
 /// The crop of the input around the seed and the single-point initialisation on it.
 struct Window {
   cv::Rect rect;           ///< in the image
+  cv::Size image_size;     ///< of the whole image
   SegmentInput input;      ///< the crop (camera with the principal point shifted)
   SceneFeatures features;  ///< chapter-3 features of the crop (segment_detail::Compute*)
   cv::Mat points_camera;   ///< CV_32FC3 crop, camera frame, from the median-filtered depth

@@ -128,6 +128,7 @@ oneclick_detail::Window MakeWindow(const SegmentInput& in, int u, int v, const O
     b = cv::Rect(b.x - m, b.y - m, b.width + 2 * m, b.height + 2 * m) | cv::Rect(u, v, 1, 1);
     w.rect = b & cv::Rect(0, 0, size.width, size.height);
   }
+  w.image_size = size;
   w.input.image = in.image(w.rect);
   w.input.depth_m = in.depth_m(w.rect);
   if (!in.confidence.empty()) w.input.confidence = in.confidence(w.rect);
@@ -281,6 +282,52 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
     }
   }
   return support;
+}
+
+// The other objects' chapter-3 seeds (beyond the thesis; OneClickOptions::other_seed_min_share):
+// CV_8U window mask (255) of the pixels outside `object_seed` of every supporting-plane seed of 3.3
+// (DetectSeedsOnPlane on the window's features with the chapter-3 parameters) that holds fewer
+// than other_seed_min_share of `object_seed`'s pixels. The seeds' largest size, max_seed_fraction
+// of the image, is scaled to the window (an object filling a fifth of the window is no table).
+cv::Mat OtherObjectsSeeds(const oneclick_detail::Window& w, const cv::Mat& object_seed,
+                          const OneClickOptions& o) {
+  const cv::Size ws = w.rect.size();
+  cv::Mat valid(ws, CV_8U, cv::Scalar(0));
+  for (int y = 0; y < ws.height; ++y) {
+    const float* d = w.input.depth_m.ptr<float>(y);
+    std::uint8_t* m = valid.ptr<std::uint8_t>(y);
+    for (int x = 0; x < ws.width; ++x) m[x] = IsValidDepth(d[x]) ? 255 : 0;
+  }
+  SegmentParams p = o.ch3;
+  p.max_seed_fraction =
+      std::min(1.0, p.max_seed_fraction * static_cast<double>(w.image_size.area()) /
+                        std::max(1, w.rect.area()));
+  const SeedResult seeds =
+      DetectSeedsOnPlane(w.features.depth_smoothed_m, w.input.camera, w.features.depth_gradient,
+                         w.features.curvature, valid, p, w.input.confidence);
+  cv::Mat others(ws, CV_8U, cv::Scalar(0));
+  if (seeds.objects == 0) return others;
+  // Per seed: the object seed's pixels it holds.
+  std::vector<int> held(static_cast<std::size_t>(seeds.objects) + 1, 0);
+  for (int y = 0; y < ws.height; ++y) {
+    const std::uint16_t* id = seeds.seeds.ptr<std::uint16_t>(y);
+    const std::uint8_t* os = object_seed.ptr<std::uint8_t>(y);
+    for (int x = 0; x < ws.width; ++x) {
+      if (os[x] && id[x] >= 1 && id[x] <= seeds.objects) ++held[id[x]];
+    }
+  }
+  const double min_held = o.other_seed_min_share * cv::countNonZero(object_seed);
+  for (int y = 0; y < ws.height; ++y) {
+    const std::uint16_t* id = seeds.seeds.ptr<std::uint16_t>(y);
+    const std::uint8_t* os = object_seed.ptr<std::uint8_t>(y);
+    std::uint8_t* m = others.ptr<std::uint8_t>(y);
+    for (int x = 0; x < ws.width; ++x) {
+      const bool other =
+          id[x] >= 1 && id[x] <= seeds.objects && !(held[id[x]] > 0 && held[id[x]] >= min_held);
+      if (other && !os[x]) m[x] = 255;
+    }
+  }
+  return others;
 }
 
 // Hard background of the cut: the background ring, everything beyond the outer sphere and the
@@ -773,9 +820,14 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     const cv::Mat kept = oneclick_detail::KeepAnchoredComponents(w.object_seed & high, anchor);
     if (cv::countNonZero(kept) > 0) object_seed = kept;
   }
-  const cv::Mat never = NeverObject(w, support);
+  cv::Mat never = NeverObject(w, support);
   if (o.support_inlier_m > 0) {
     r.timings_s.emplace_back("support_plane", Since(t0));
+    t0 = Clock::now();
+  }
+  if (o.other_seed_min_share > 0) {
+    never |= OtherObjectsSeeds(w, object_seed, o);
+    r.timings_s.emplace_back("other_seeds", Since(t0));
     t0 = Clock::now();
   }
   s.support = support_plane;
@@ -1096,6 +1148,9 @@ bool OneClickOptions::IsValid(std::string* error) const {
   if (!(depth_step_m >= 0) || !(depth_step_weight_scale > 0 && depth_step_weight_scale <= 1)) {
     return fail("need depth_step_m >= 0 and depth_step_weight_scale in (0, 1]");
   }
+  if (!(other_seed_min_share >= 0 && other_seed_min_share <= 1)) {
+    return fail("other_seed_min_share must be in [0, 1]");
+  }
   if (!(concave_weight_scale > 0 && concave_weight_scale <= 10)) {
     return fail("concave_weight_scale must be in (0, 10]");
   }
@@ -1166,6 +1221,7 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"concave_weight_scale", &o.concave_weight_scale, nullptr, nullptr},
       {"depth_step_m", &o.depth_step_m, nullptr, nullptr},
       {"depth_step_weight_scale", &o.depth_step_weight_scale, nullptr, nullptr},
+      {"other_seed_min_share", &o.other_seed_min_share, nullptr, nullptr},
       {"dml_mu", &o.dml.mu, nullptr, nullptr},
       {"dml_eta", &o.dml.eta, nullptr, nullptr},
       {"dml_iterations", nullptr, &o.dml.iterations, nullptr},

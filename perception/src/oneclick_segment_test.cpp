@@ -352,6 +352,7 @@ TEST(SegmentAtPixel, StopsAtTheDepthStepToATouchingObjectThatLooksTheSame) {
   OneClickOptions o;
   o.depth_median_ksize = 1;
   o.nu = 0.3;  // a flat metric: the n-links barely see the depth feature, the neighbour joins
+  o.other_seed_min_share = 0;  // the neighbour's own plane seed would keep it out (test below)
   o.depth_step_m = 0;
   const cv::Mat off = SegmentAtPixel(s.in, 120, 85, o).mask;
   o.depth_step_m = 0.02;
@@ -360,6 +361,34 @@ TEST(SegmentAtPixel, StopsAtTheDepthStepToATouchingObjectThatLooksTheSame) {
   EXPECT_GT(leak_off, neighbour.area() / 2);
   EXPECT_LT(leak_on, neighbour.area() / 10);
   EXPECT_GT(F1(s.truth, on), 0.9);
+}
+
+TEST(SegmentAtPixel, KeepsATouchingObjectWithItsOwnChapterThreeSeedOutOfTheRegion) {
+  // The scene of the depth-step test without the depth-step factor: with a flat metric the
+  // neighbour joins unless its own plane seed (split from the clicked box's at their depth edge)
+  // is hard background.
+  Scene s = TableWithBox(false, 6);
+  s.in.T_base_camera = CameraLookingDown();
+  const cv::Rect clicked(100, 65, 40, 40), neighbour(140, 65, 24, 40);
+  PaintLikeTheTable(&s, cv::Rect(90, 60, 60, 50), 0.8f);
+  PaintLikeTheTable(&s, clicked, 0.75f);
+  PaintLikeTheTable(&s, neighbour, 0.72f);
+  s.truth.setTo(0);
+  s.truth(clicked).setTo(255);
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  o.nu = 0.3;
+  o.depth_step_m = 0;
+  o.other_seed_min_share = 0;
+  const cv::Mat off = SegmentAtPixel(s.in, 120, 85, o).mask;
+  o.other_seed_min_share = 0.02;
+  const OneClickResult on = SegmentAtPixel(s.in, 120, 85, o);
+  EXPECT_GT(cv::countNonZero(off(neighbour)), neighbour.area() / 2);
+  EXPECT_LT(cv::countNonZero(on.mask(neighbour)), neighbour.area() / 10);
+  EXPECT_GT(F1(s.truth, on.mask), 0.9);
+  bool timed = false;
+  for (const auto& [stage, seconds] : on.timings_s) timed |= stage == "other_seeds";
+  EXPECT_TRUE(timed);
 }
 
 TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
@@ -377,6 +406,10 @@ TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
   o.support_lo_ransac = 2;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("support_lo_ransac"), std::string::npos);
+  o = OneClickOptions();
+  o.other_seed_min_share = -0.1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("other_seed_min_share"), std::string::npos);
 }
 
 TEST(FitPlaneRansac, JudgesEveryHypothesisByItsRefitWhenLocallyOptimised) {

@@ -154,6 +154,14 @@ struct OneClickOptions {
   /// ch4 F1 0.908 / 0.908 / 0.910 / 0.910 / 0.912 / 0.912, docs/seg.md).
   double depth_step_m = 0.02;
   double depth_step_weight_scale = 0.1;  ///< factor of the depth-step edges, in (0, 1]
+  /// > 0: the other objects' chapter-3 seeds are hard background (beyond the thesis). The
+  /// supporting-plane seeds of 3.3 on the window (DetectSeedsOnPlane with the `ch3` parameters,
+  /// max_seed_fraction scaled from the image to the window): a seed holding at least this share of
+  /// the object seed's pixels is the clicked object's (a toy's head and body, split at their
+  /// crease, both reach into the seed sphere), every other seed is another object (a touching or
+  /// stacked neighbour, kept apart by its depth edges and creases) and never the object outside
+  /// the object seed. 0 = off. 0.02 chosen on the whole suite (docs/seg.md, session 10).
+  double other_seed_min_share = 0.02;
   // --- distance metric learning, 4.4 ---
   DmlOptions dml;
   int dml_max_triplets = 2000;
