@@ -289,8 +289,10 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
 // (DetectSeedsOnPlane on the window's features with the chapter-3 parameters) that holds fewer
 // than other_seed_min_share of `object_seed`'s pixels. The seeds' largest size, max_seed_fraction
 // of the image, is scaled to the window (an object filling a fifth of the window is no table).
+// *own (may be null) gets the pixels of the remaining seeds, the clicked object's own (CV_8U
+// window).
 cv::Mat OtherObjectsSeeds(const oneclick_detail::Window& w, const cv::Mat& object_seed,
-                          const OneClickOptions& o) {
+                          const OneClickOptions& o, cv::Mat* own) {
   const cv::Size ws = w.rect.size();
   cv::Mat valid(ws, CV_8U, cv::Scalar(0));
   for (int y = 0; y < ws.height; ++y) {
@@ -306,6 +308,7 @@ cv::Mat OtherObjectsSeeds(const oneclick_detail::Window& w, const cv::Mat& objec
       DetectSeedsOnPlane(w.features.depth_smoothed_m, w.input.camera, w.features.depth_gradient,
                          w.features.curvature, valid, p, w.input.confidence);
   cv::Mat others(ws, CV_8U, cv::Scalar(0));
+  if (own) *own = cv::Mat(ws, CV_8U, cv::Scalar(0));
   if (seeds.objects == 0) return others;
   // Per seed: the object seed's pixels it holds.
   std::vector<int> held(static_cast<std::size_t>(seeds.objects) + 1, 0);
@@ -321,10 +324,12 @@ cv::Mat OtherObjectsSeeds(const oneclick_detail::Window& w, const cv::Mat& objec
     const std::uint16_t* id = seeds.seeds.ptr<std::uint16_t>(y);
     const std::uint8_t* os = object_seed.ptr<std::uint8_t>(y);
     std::uint8_t* m = others.ptr<std::uint8_t>(y);
+    std::uint8_t* mo = own ? own->ptr<std::uint8_t>(y) : nullptr;
     for (int x = 0; x < ws.width; ++x) {
-      const bool other =
-          id[x] >= 1 && id[x] <= seeds.objects && !(held[id[x]] > 0 && held[id[x]] >= min_held);
-      if (other && !os[x]) m[x] = 255;
+      if (id[x] < 1 || id[x] > seeds.objects) continue;
+      const bool ours = held[id[x]] > 0 && held[id[x]] >= min_held;
+      if (!ours && !os[x]) m[x] = 255;
+      if (ours && mo) mo[x] = 255;
     }
   }
   return others;
@@ -825,8 +830,9 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     r.timings_s.emplace_back("support_plane", Since(t0));
     t0 = Clock::now();
   }
+  cv::Mat own_seeds;  // the clicked object's plane seeds (empty: not computed)
   if (o.other_seed_min_share > 0) {
-    never |= OtherObjectsSeeds(w, object_seed, o);
+    never |= OtherObjectsSeeds(w, object_seed, o, &own_seeds);
     r.timings_s.emplace_back("other_seeds", Since(t0));
     t0 = Clock::now();
   }
@@ -856,6 +862,9 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   PrecomputeEdges(&s, never);
   r.timings_s.emplace_back("edge_features", Since(t0));
   cv::Mat obj = object_seed.clone();
+  // own_seed_first_region: the first models (KDEs, ellipsoid, metric) also learn the clicked
+  // object's own plane seeds.
+  if (o.own_seed_first_region && !own_seeds.empty()) obj |= own_seeds & (never == 0);
   // The first background models: the ring and the supporting plane's band (known before any cut).
   cv::Mat bg = w.background_seed.clone();
   if (!support.empty()) bg |= support;
@@ -1148,8 +1157,9 @@ bool OneClickOptions::IsValid(std::string* error) const {
   if (!(depth_step_m >= 0) || !(depth_step_weight_scale > 0 && depth_step_weight_scale <= 1)) {
     return fail("need depth_step_m >= 0 and depth_step_weight_scale in (0, 1]");
   }
-  if (!(other_seed_min_share >= 0 && other_seed_min_share <= 1)) {
-    return fail("other_seed_min_share must be in [0, 1]");
+  if (!(other_seed_min_share >= 0 && other_seed_min_share <= 1) ||
+      (own_seed_first_region != 0 && own_seed_first_region != 1)) {
+    return fail("other_seed_min_share must be in [0, 1], own_seed_first_region 0 or 1");
   }
   if (!(concave_weight_scale > 0 && concave_weight_scale <= 10)) {
     return fail("concave_weight_scale must be in (0, 10]");
@@ -1222,6 +1232,7 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"depth_step_m", &o.depth_step_m, nullptr, nullptr},
       {"depth_step_weight_scale", &o.depth_step_weight_scale, nullptr, nullptr},
       {"other_seed_min_share", &o.other_seed_min_share, nullptr, nullptr},
+      {"own_seed_first_region", nullptr, &o.own_seed_first_region, nullptr},
       {"dml_mu", &o.dml.mu, nullptr, nullptr},
       {"dml_eta", &o.dml.eta, nullptr, nullptr},
       {"dml_iterations", nullptr, &o.dml.iterations, nullptr},

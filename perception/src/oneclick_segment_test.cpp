@@ -391,6 +391,26 @@ TEST(SegmentAtPixel, KeepsATouchingObjectWithItsOwnChapterThreeSeedOutOfTheRegio
   EXPECT_TRUE(timed);
 }
 
+TEST(SegmentAtPixel, LearnsTheClickedObjectsOwnPlaneSeedInTheFirstModels) {
+  // A box painted like the table: appearance tells nothing, the first ellipsoid decides. From the
+  // seed sphere alone it is fitted to the cap the sphere cuts out of the box's top; from the box's
+  // own plane seed, to the whole top.
+  Scene s = TableWithBox(false, 7);
+  s.in.T_base_camera = CameraLookingDown();
+  const cv::Rect box(90, 60, 60, 50);
+  PaintLikeTheTable(&s, box, 0.75f);
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  o.max_iterations = 1;  // the first models' cut
+  o.depth_step_m = 0;    // the box's 5 cm edge would stop any cut at its top
+  o.own_seed_first_region = 0;
+  const double seed_only = F1(s.truth, SegmentAtPixel(s.in, 105, 75, o).mask);
+  o.own_seed_first_region = 1;
+  const double with_own = F1(s.truth, SegmentAtPixel(s.in, 105, 75, o).mask);
+  EXPECT_GT(with_own, 0.9);
+  EXPECT_GT(with_own, seed_only + 0.05) << seed_only;
+}
+
 TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
   OneClickOptions o;
   std::string error;
@@ -410,6 +430,10 @@ TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
   o.other_seed_min_share = -0.1;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("other_seed_min_share"), std::string::npos);
+  o = OneClickOptions();
+  o.own_seed_first_region = 2;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("own_seed_first_region"), std::string::npos);
 }
 
 TEST(FitPlaneRansac, JudgesEveryHypothesisByItsRefitWhenLocallyOptimised) {

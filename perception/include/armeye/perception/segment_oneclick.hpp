@@ -162,6 +162,12 @@ struct OneClickOptions {
   /// stacked neighbour, kept apart by its depth edges and creases) and never the object outside
   /// the object seed. 0 = off. 0.02 chosen on the whole suite (docs/seg.md, session 10).
   double other_seed_min_share = 0.02;
+  /// 1 (with other_seed_min_share > 0): the first iteration's region, which the first models
+  /// (KDEs, ellipsoid, metric) learn, is the object seed and the clicked object's own plane seeds
+  /// (those holding >= other_seed_min_share of the object seed), so the first ellipsoid spans the
+  /// whole object rather than the seed sphere's cap of it; the cut still decides every pixel. 0:
+  /// the object seed alone (the thesis). Beyond the thesis; docs/seg.md, session 10.
+  int own_seed_first_region = 1;
   // --- distance metric learning, 4.4 ---
   DmlOptions dml;
   int dml_max_triplets = 2000;
