@@ -60,6 +60,9 @@ depth_step_weight_scale: 0.1
 # other objects' chapter-3 plane seeds (segment_params.yaml) are hard background unless they hold
 # this share of the object seed (0 = off)
 other_seed_min_share: 0.02
+# ... and a seed reaching into the object seed with more than this many times the pixels of the
+# seed holding most of it is another object's; the object seed is cut at it (0 = off)
+other_seed_max_size_ratio: 3
 # 1: the first region also holds the clicked object's own plane seeds (those above the share)
 own_seed_first_region: 1
 # distance metric learning (4.4, eqs. 4.12-4.17)

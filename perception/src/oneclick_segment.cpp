@@ -290,9 +290,12 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
 // than other_seed_min_share of `object_seed`'s pixels. The seeds' largest size, max_seed_fraction
 // of the image, is scaled to the window (an object filling a fifth of the window is no table).
 // *own (may be null) gets the pixels of the remaining seeds, the clicked object's own (CV_8U
-// window).
+// window). With other_seed_max_size_ratio > 0, a seed holding at least the share that has more than
+// that ratio times the pixels of the seed holding most of `object_seed` is another object's too,
+// and *seed_out (may be null: no cut) gets `object_seed` without that seed's pixels (its part
+// connected to the seed pixel); *seed_out stays empty when nothing is cut.
 cv::Mat OtherObjectsSeeds(const oneclick_detail::Window& w, const cv::Mat& object_seed,
-                          const OneClickOptions& o, cv::Mat* own) {
+                          const OneClickOptions& o, cv::Mat* own, cv::Mat* seed_out) {
   const cv::Size ws = w.rect.size();
   cv::Mat valid(ws, CV_8U, cv::Scalar(0));
   for (int y = 0; y < ws.height; ++y) {
@@ -320,16 +323,64 @@ cv::Mat OtherObjectsSeeds(const oneclick_detail::Window& w, const cv::Mat& objec
     }
   }
   const double min_held = o.other_seed_min_share * cv::countNonZero(object_seed);
+  std::vector<char> ours(held.size(), 0);
+  for (std::size_t k = 1; k < held.size(); ++k) ours[k] = held[k] > 0 && held[k] >= min_held;
+  // other_seed_max_size_ratio: the seed holding most of the object seed is the clicked surface;
+  // another seed reaching into the sphere that is more than the ratio times its size is a larger
+  // neighbour (the book lying on the clicked one): it is another object's, and the object seed
+  // is cut where it crosses into it.
+  std::vector<char> cut(held.size(), 0);
+  if (o.other_seed_max_size_ratio > 0 && seed_out) {
+    std::vector<int> size(held.size(), 0);
+    for (int y = 0; y < ws.height; ++y) {
+      const std::uint16_t* id = seeds.seeds.ptr<std::uint16_t>(y);
+      for (int x = 0; x < ws.width; ++x) {
+        if (id[x] >= 1 && id[x] <= seeds.objects) ++size[id[x]];
+      }
+    }
+    std::size_t primary = 0;
+    for (std::size_t k = 1; k < held.size(); ++k) {
+      if (!primary || held[k] > held[primary]) primary = k;
+    }
+    bool any = false;
+    for (std::size_t k = 1; k < held.size(); ++k) {
+      if (k != primary && ours[k] && size[k] > o.other_seed_max_size_ratio * size[primary]) {
+        cut[k] = 1;
+        any = true;
+      }
+    }
+    if (any) {
+      cv::Mat kept = object_seed.clone();
+      for (int y = 0; y < ws.height; ++y) {
+        const std::uint16_t* id = seeds.seeds.ptr<std::uint16_t>(y);
+        std::uint8_t* m = kept.ptr<std::uint8_t>(y);
+        for (int x = 0; x < ws.width; ++x) {
+          if (id[x] >= 1 && id[x] <= seeds.objects && cut[id[x]]) m[x] = 0;
+        }
+      }
+      cv::Mat anchor(ws, CV_8U, cv::Scalar(0));
+      cv::circle(anchor, w.seed_px, 2, cv::Scalar(255), -1);
+      kept = oneclick_detail::KeepAnchoredComponents(kept, anchor);
+      if (cv::countNonZero(kept) > 0) {
+        *seed_out = kept;
+        for (std::size_t k = 1; k < held.size(); ++k) {
+          if (cut[k]) ours[k] = 0;
+        }
+      } else {
+        std::fill(cut.begin(), cut.end(), 0);
+      }
+    }
+  }
+  const cv::Mat& kept_seed = seed_out && !seed_out->empty() ? *seed_out : object_seed;
   for (int y = 0; y < ws.height; ++y) {
     const std::uint16_t* id = seeds.seeds.ptr<std::uint16_t>(y);
-    const std::uint8_t* os = object_seed.ptr<std::uint8_t>(y);
+    const std::uint8_t* os = kept_seed.ptr<std::uint8_t>(y);
     std::uint8_t* m = others.ptr<std::uint8_t>(y);
     std::uint8_t* mo = own ? own->ptr<std::uint8_t>(y) : nullptr;
     for (int x = 0; x < ws.width; ++x) {
       if (id[x] < 1 || id[x] > seeds.objects) continue;
-      const bool ours = held[id[x]] > 0 && held[id[x]] >= min_held;
-      if (!ours && !os[x]) m[x] = 255;
-      if (ours && mo) mo[x] = 255;
+      if (!ours[id[x]] && !os[x]) m[x] = 255;
+      if (ours[id[x]] && mo) mo[x] = 255;
     }
   }
   return others;
@@ -832,7 +883,9 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   }
   cv::Mat own_seeds;  // the clicked object's plane seeds (empty: not computed)
   if (o.other_seed_min_share > 0) {
-    never |= OtherObjectsSeeds(w, object_seed, o, &own_seeds);
+    cv::Mat cut_seed;
+    never |= OtherObjectsSeeds(w, object_seed, o, &own_seeds, &cut_seed);
+    if (!cut_seed.empty()) object_seed = cut_seed;
     r.timings_s.emplace_back("other_seeds", Since(t0));
     t0 = Clock::now();
   }
@@ -1157,6 +1210,9 @@ bool OneClickOptions::IsValid(std::string* error) const {
   if (!(depth_step_m >= 0) || !(depth_step_weight_scale > 0 && depth_step_weight_scale <= 1)) {
     return fail("need depth_step_m >= 0 and depth_step_weight_scale in (0, 1]");
   }
+  if (!(other_seed_max_size_ratio >= 0 && std::isfinite(other_seed_max_size_ratio))) {
+    return fail("other_seed_max_size_ratio must be >= 0");
+  }
   if (!(other_seed_min_share >= 0 && other_seed_min_share <= 1) ||
       (own_seed_first_region != 0 && own_seed_first_region != 1)) {
     return fail("other_seed_min_share must be in [0, 1], own_seed_first_region 0 or 1");
@@ -1232,6 +1288,7 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"depth_step_m", &o.depth_step_m, nullptr, nullptr},
       {"depth_step_weight_scale", &o.depth_step_weight_scale, nullptr, nullptr},
       {"other_seed_min_share", &o.other_seed_min_share, nullptr, nullptr},
+      {"other_seed_max_size_ratio", &o.other_seed_max_size_ratio, nullptr, nullptr},
       {"own_seed_first_region", nullptr, &o.own_seed_first_region, nullptr},
       {"dml_mu", &o.dml.mu, nullptr, nullptr},
       {"dml_eta", &o.dml.eta, nullptr, nullptr},

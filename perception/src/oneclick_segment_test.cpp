@@ -411,6 +411,31 @@ TEST(SegmentAtPixel, LearnsTheClickedObjectsOwnPlaneSeedInTheFirstModels) {
   EXPECT_GT(with_own, seed_only + 0.05) << seed_only;
 }
 
+TEST(SegmentAtPixel, CutsTheObjectSeedWhereItReachesIntoALargerNeighboursPlaneSeed) {
+  // A narrow box (3 cm high) beside a larger one (4 cm high), both painted like the table: the
+  // 2.75 cm seed sphere round a click near the narrow box's edge reaches across the 1 cm step
+  // onto the larger box's top, so the larger box's plane seed (8.6 times the clicked box's)
+  // holds 6 % of the object seed and, as the clicked object's own, is learned by the first models
+  // and joins; with the size rule it is another object's and the object seed stops at it.
+  Scene s = TableWithBox(false, 8);
+  s.in.T_base_camera = CameraLookingDown();
+  const cv::Rect clicked(96, 70, 16, 40), neighbour(112, 60, 40, 50);
+  PaintLikeTheTable(&s, cv::Rect(90, 60, 60, 50), 0.8f);
+  PaintLikeTheTable(&s, clicked, 0.77f);
+  PaintLikeTheTable(&s, neighbour, 0.76f);
+  s.truth.setTo(0);
+  s.truth(clicked).setTo(255);
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  o.other_seed_max_size_ratio = 0;
+  const cv::Mat off = SegmentAtPixel(s.in, 107, 90, o).mask;
+  o.other_seed_max_size_ratio = 3;
+  const OneClickResult on = SegmentAtPixel(s.in, 107, 90, o);
+  EXPECT_GT(cv::countNonZero(off(neighbour)), neighbour.area() / 2);
+  EXPECT_LT(cv::countNonZero(on.mask(neighbour)), neighbour.area() / 20);
+  EXPECT_GT(F1(s.truth, on.mask), 0.9);
+}
+
 TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
   OneClickOptions o;
   std::string error;
@@ -430,6 +455,10 @@ TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
   o.other_seed_min_share = -0.1;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("other_seed_min_share"), std::string::npos);
+  o = OneClickOptions();
+  o.other_seed_max_size_ratio = -1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("other_seed_max_size_ratio"), std::string::npos);
   o = OneClickOptions();
   o.own_seed_first_region = 2;
   EXPECT_FALSE(o.IsValid(&error));

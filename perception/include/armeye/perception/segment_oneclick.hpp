@@ -162,6 +162,14 @@ struct OneClickOptions {
   /// stacked neighbour, kept apart by its depth edges and creases) and never the object outside
   /// the object seed. 0 = off. 0.02 chosen on the whole suite (docs/seg.md, session 10).
   double other_seed_min_share = 0.02;
+  /// > 0 (with other_seed_min_share > 0): a seed reaching into the object seed (holding at least
+  /// other_seed_min_share of it) that has more than this many times the pixels of the seed holding
+  /// most of the object seed is another object's (a larger neighbour the sphere reaches into: the
+  /// book lying on the clicked one), and the object seed is cut where it crosses into it (its
+  /// part connected to the seed pixel is kept; nothing is cut when none would be left). 0 = off.
+  /// Beyond the thesis; 3 chosen on the whole suite (2 / 3 / 5 give the same F1: stacked-2
+  /// object 1 0.37 -> 0.64, nothing else changes; docs/seg.md, session 11).
+  double other_seed_max_size_ratio = 3.0;
   /// 1 (with other_seed_min_share > 0): the first iteration's region, which the first models
   /// (KDEs, ellipsoid, metric) learn, is the object seed and the clicked object's own plane seeds
   /// (those holding >= other_seed_min_share of the object seed), so the first ellipsoid spans the
