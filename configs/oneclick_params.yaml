@@ -50,6 +50,9 @@ support_max_tilt_deg: 45
 support_min_ring_share: 0.2
 support_fit_m: 0.0025
 support_lo_ransac: 1
+# no plane passes the ring test: the plane holding this share of the inner sphere's points is the
+# support (a raised platform; only its band is hard background; 0 = off)
+support_near_min_share: 0.35
 support_seed_clip_share: 0.5
 ellipsoid_support_feet: 0
 # pairwise (eq. 4.4): factor on the weight of concave-junction edges (1 = the thesis)

@@ -215,15 +215,17 @@ struct Ch4Scene {
 // inside the outer sphere outside the object seed; accepted only if its normal is within
 // support_max_tilt_deg of the base frame's +z, the seed point lies more than support_inlier_m
 // above it (so the clicked face never is the support) and at least support_min_ring_share of the
-// background ring's points lie within support_fit_m of it. *plane_out (may be null) gets it,
-// oriented with the seed on the positive side.
+// background ring's points lie within support_fit_m of it. When none passes and
+// support_near_min_share > 0: the plane holding that share of the points inside the inner sphere
+// (same tilt and seed tests), and the mask is only its band (within support_inlier_m on either
+// side). *plane_out (may be null) gets it, oriented with the seed on the positive side.
 cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
                     oneclick_detail::Plane* plane_out) {
   if (!(o.support_inlier_m > 0)) return cv::Mat();
   const cv::Size ws = w.rect.size();
   // Candidates: the smoothed points inside the outer sphere outside the object seed; the ring's
   // points (the background known by the initialisation, thesis 4.1) apart, for the acceptance.
-  std::vector<Eigen::Vector3d> pts, ring_pts;
+  std::vector<Eigen::Vector3d> pts, ring_pts, near_pts;
   std::size_t candidates = 0;
   for (int y = 0; y < ws.height; ++y) {
     for (int x = 0; x < ws.width; ++x) {
@@ -238,7 +240,11 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
       if (w.outside.at<std::uint8_t>(y, x) || w.object_seed.at<std::uint8_t>(y, x)) continue;
       if ((k++ % stride) != 0 || !std::isfinite(p[x][2])) continue;
       pts.emplace_back(p[x][0], p[x][1], p[x][2]);
-      if (w.background_seed.at<std::uint8_t>(y, x)) ring_pts.push_back(pts.back());
+      if (w.background_seed.at<std::uint8_t>(y, x)) {
+        ring_pts.push_back(pts.back());
+      } else {
+        near_pts.push_back(pts.back());
+      }
     }
   }
   const Eigen::Vector3d up_camera =
@@ -262,6 +268,24 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
   };
   oneclick_detail::Plane plane =
       oneclick_detail::FitPlaneRansac(pts, fit, 7331u, accept, o.support_lo_ransac != 0);
+  // support_near_min_share: no plane reaches the ring (the object stands on a raised platform
+  // whose top lies inside the inner sphere): the plane holding that share of the points inside
+  // the inner sphere, with the same tilt and seed-height tests; only its band is the support.
+  bool near_only = false;
+  if (!plane.valid && o.support_near_min_share > 0 && !near_pts.empty()) {
+    auto accept_near = [&](const oneclick_detail::Plane& h) {
+      const double hs = h.n.dot(seed) + h.d;
+      const double sign = hs >= 0 ? 1.0 : -1.0;
+      if (!(std::abs(hs) > band && sign * h.n.dot(up_camera) >= cos_tilt)) return false;
+      std::size_t in_near = 0;
+      for (const Eigen::Vector3d& p : near_pts) in_near += std::abs(h.n.dot(p) + h.d) < fit;
+      return static_cast<double>(in_near) >=
+             o.support_near_min_share * static_cast<double>(near_pts.size());
+    };
+    plane = oneclick_detail::FitPlaneRansac(near_pts, fit, 7331u, accept_near,
+                                            o.support_lo_ransac != 0);
+    near_only = plane.valid;
+  }
   if (!plane.valid) return cv::Mat();
   if (plane.n.dot(seed) + plane.d < 0) {
     plane.n = -plane.n;
@@ -278,7 +302,7 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
         continue;
       }
       const double h = plane.n.dot(Eigen::Vector3d(p[x][0], p[x][1], p[x][2])) + plane.d;
-      if (h < band) m[x] = 255;
+      if (h < band && (!near_only || h > -band)) m[x] = 255;
     }
   }
   return support;
@@ -1204,8 +1228,11 @@ bool OneClickOptions::IsValid(std::string* error) const {
         "in [0, 1], support_fit_m > 0");
   }
   if ((support_lo_ransac != 0 && support_lo_ransac != 1) ||
-      !(support_seed_clip_share >= 0 && support_seed_clip_share <= 1)) {
-    return fail("support_lo_ransac must be 0 or 1, support_seed_clip_share in [0, 1]");
+      !(support_seed_clip_share >= 0 && support_seed_clip_share <= 1) ||
+      !(support_near_min_share >= 0 && support_near_min_share <= 1)) {
+    return fail(
+        "support_lo_ransac must be 0 or 1, support_seed_clip_share and support_near_min_share in "
+        "[0, 1]");
   }
   if (!(depth_step_m >= 0) || !(depth_step_weight_scale > 0 && depth_step_weight_scale <= 1)) {
     return fail("need depth_step_m >= 0 and depth_step_weight_scale in (0, 1]");
@@ -1282,6 +1309,7 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"support_min_ring_share", &o.support_min_ring_share, nullptr, nullptr},
       {"support_fit_m", &o.support_fit_m, nullptr, nullptr},
       {"support_lo_ransac", nullptr, &o.support_lo_ransac, nullptr},
+      {"support_near_min_share", &o.support_near_min_share, nullptr, nullptr},
       {"support_seed_clip_share", &o.support_seed_clip_share, nullptr, nullptr},
       {"ellipsoid_support_feet", nullptr, &o.ellipsoid_support_feet, nullptr},
       {"concave_weight_scale", &o.concave_weight_scale, nullptr, nullptr},

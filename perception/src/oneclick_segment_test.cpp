@@ -436,6 +436,44 @@ TEST(SegmentAtPixel, CutsTheObjectSeedWhereItReachesIntoALargerNeighboursPlaneSe
   EXPECT_GT(F1(s.truth, on.mask), 0.9);
 }
 
+TEST(SegmentAtPixel, TakesTheRaisedPlatformAsTheSupportWhenNoPlaneReachesTheRing) {
+  // A 6 cm platform (16 x 16 cm) on a bumpy table (blocks of random height, like gravel), and on
+  // it a 4 x 4 x 1.2 cm box, everything painted like the table. Round the box's top the
+  // background ring (12-15 cm) misses the platform and meets only the bumps, so no plane passes
+  // the ring test; the platform top is most of the inner sphere. The seed sphere holds a disk of
+  // the platform, which only a support clips out of it (support_seed_clip_share).
+  Scene s = TableWithBox(false, 9);
+  s.in.T_base_camera = CameraLookingDown();
+  PaintLikeTheTable(&s, cv::Rect(0, 0, s.in.image.cols, s.in.image.rows), 0.8f);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> bump(-0.025f, 0.025f);
+  for (int y = 0; y < s.in.depth_m.rows; y += 4) {
+    for (int x = 0; x < s.in.depth_m.cols; x += 4) {
+      s.in.depth_m(cv::Rect(x, y, 4, 4) & cv::Rect(0, 0, s.in.depth_m.cols, s.in.depth_m.rows))
+          .setTo(0.8f + bump(rng));
+    }
+  }
+  const cv::Rect platform(87, 57, 64, 64), box(111, 81, 16, 16);  // 0.25 cm per px at 0.74 m
+  PaintLikeTheTable(&s, platform, 0.74f);
+  PaintLikeTheTable(&s, box, 0.728f);
+  s.truth.setTo(0);
+  s.truth(box).setTo(255);
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  o.depth_step_m = 0;  // the box's 3 cm edge would stop the cut at its top either way
+  o.support_near_min_share = 0;
+  const OneClickResult off = SegmentAtPixel(s.in, 119, 89, o);
+  o.support_near_min_share = 0.35;
+  const OneClickResult on = SegmentAtPixel(s.in, 119, 89, o);
+  EXPECT_EQ(off.support_plane_base.squaredNorm(), 0.0);
+  EXPECT_GT(cv::countNonZero(off.mask & ~s.truth), 0);  // a band of the platform round the box
+  // The platform top, base z = 0.06, normal up; none of it in the region.
+  EXPECT_NEAR(on.support_plane_base[2], 1.0, 1e-3);
+  EXPECT_NEAR(on.support_plane_base[3], -0.06, 2e-3);
+  EXPECT_EQ(cv::countNonZero(on.mask & ~s.truth), 0);
+  EXPECT_GT(F1(s.truth, on.mask), F1(s.truth, off.mask) + 0.1);
+}
+
 TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
   OneClickOptions o;
   std::string error;
@@ -455,6 +493,10 @@ TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
   o.other_seed_min_share = -0.1;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("other_seed_min_share"), std::string::npos);
+  o = OneClickOptions();
+  o.support_near_min_share = 1.5;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("support_near_min_share"), std::string::npos);
   o = OneClickOptions();
   o.other_seed_max_size_ratio = -1;
   EXPECT_FALSE(o.IsValid(&error));

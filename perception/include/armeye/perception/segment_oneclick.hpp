@@ -128,6 +128,14 @@ struct OneClickOptions {
   /// judged as the table; 0: the hypotheses as drawn. On by default (suite, docs/seg.md:
   /// clutter-5 object 1 F1 0.60 -> 0.96, mean +0.003).
   int support_lo_ransac = 1;
+  /// > 0: when no plane passes the ring test (an object on a raised platform whose top lies
+  /// inside the inner sphere), the plane holding at least this share of the points inside the
+  /// inner sphere (outside the object seed) within support_fit_m, with the same tilt and
+  /// seed-height tests, is the support; only its band (within support_inlier_m on either side)
+  /// is never the object, not what lies below it. 0 = off. Beyond the thesis; 0.35 chosen on the
+  /// whole suite (0.2 and 0.35 give the same F1: off-plane-3 object 2, the box on the shelf,
+  /// 0.74 -> 0.95; docs/seg.md, session 11).
+  double support_near_min_share = 0.35;
   /// > 0: the object seed loses its points lower than min(support_inlier_m, this share of the
   /// seed point's height) above the supporting plane (kept whole when nothing connected to the
   /// seed pixel is left); they stay free pixels, only the first models do not learn them as the
