@@ -56,7 +56,7 @@ support_near_min_share: 0.35
 support_seed_clip_share: 0.5
 ellipsoid_support_feet: 0
 # pairwise (eq. 4.4): factor on the weight of concave-junction edges (1 = the thesis)
-concave_weight_scale: 0.5
+concave_weight_scale: 0.6
 # occluding contours: edges with a depth step above depth_step_m (0 = off) weigh times the scale
 depth_step_m: 0.02
 depth_step_weight_scale: 0.1

@@ -152,10 +152,12 @@ struct OneClickOptions {
   /// Factor on the eq. 4.4 n-link weight of the edges whose junction type is concave (figure
   /// 4.4; 1 = the thesis). An object's contact with the support and with a touching neighbour
   /// is concave, its own faces meet convexly: a cheaper concave edge lets the region run down a
-  /// cylinder's side to the table and stop at the neighbour. Beyond the thesis; 0.5 chosen on the
-  /// whole suite (1 / 0.7 / 0.5 / 0.35 / 0.2: F1 0.892 / 0.898 / 0.901 / 0.884 / 0.865,
-  /// docs/seg.md; below 0.35 the region encloses the neighbours, whose table contact is cheap).
-  double concave_weight_scale = 0.5;
+  /// cylinder's side to the table and stop at the neighbour. Beyond the thesis; chosen on the
+  /// whole suite: 0.5 in session 9 (1 / 0.7 / 0.5 / 0.35 / 0.2: F1 0.892 / 0.898 / 0.901 / 0.884
+  /// / 0.865; below 0.35 the region encloses the neighbours, whose table contact is cheap), 0.6
+  /// with session 10-11's plane seeds and supports (0.4 / 0.5 / 0.6 / 0.65 / 0.7: 0.9371 /
+  /// 0.9378 / 0.9392 / 0.9391 / 0.9390; docs/seg.md, session 11).
+  double concave_weight_scale = 0.6;
   /// > 0: an edge whose ends' smoothed depths differ by more than this (an occluding contour:
   /// one object in front of another) has its eq. 4.4 n-link weight times depth_step_weight_scale.
   /// Beyond the thesis; 0 = off. 2 cm chosen on the whole suite (off / 0.5 / 1 / 1.5 / 2 / 3 cm:
