@@ -50,16 +50,22 @@ support_max_tilt_deg: 45
 support_min_ring_share: 0.2
 support_fit_m: 0.0025
 support_lo_ransac: 1
+# no plane passes the ring test: the plane holding this share of the inner sphere's points is the
+# support (a raised platform; only its band is hard background; 0 = off)
+support_near_min_share: 0.35
 support_seed_clip_share: 0.5
 ellipsoid_support_feet: 0
 # pairwise (eq. 4.4): factor on the weight of concave-junction edges (1 = the thesis)
-concave_weight_scale: 0.5
+concave_weight_scale: 0.6
 # occluding contours: edges with a depth step above depth_step_m (0 = off) weigh times the scale
 depth_step_m: 0.02
 depth_step_weight_scale: 0.1
 # other objects' chapter-3 plane seeds (segment_params.yaml) are hard background unless they hold
 # this share of the object seed (0 = off)
 other_seed_min_share: 0.02
+# ... and a seed reaching into the object seed with more than this many times the pixels of the
+# seed holding most of it is another object's; the object seed is cut at it (0 = off)
+other_seed_max_size_ratio: 3
 # 1: the first region also holds the clicked object's own plane seeds (those above the share)
 own_seed_first_region: 1
 # distance metric learning (4.4, eqs. 4.12-4.17)

@@ -215,15 +215,17 @@ struct Ch4Scene {
 // inside the outer sphere outside the object seed; accepted only if its normal is within
 // support_max_tilt_deg of the base frame's +z, the seed point lies more than support_inlier_m
 // above it (so the clicked face never is the support) and at least support_min_ring_share of the
-// background ring's points lie within support_fit_m of it. *plane_out (may be null) gets it,
-// oriented with the seed on the positive side.
+// background ring's points lie within support_fit_m of it. When none passes and
+// support_near_min_share > 0: the plane holding that share of the points inside the inner sphere
+// (same tilt and seed tests), and the mask is only its band (within support_inlier_m on either
+// side). *plane_out (may be null) gets it, oriented with the seed on the positive side.
 cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
                     oneclick_detail::Plane* plane_out) {
   if (!(o.support_inlier_m > 0)) return cv::Mat();
   const cv::Size ws = w.rect.size();
   // Candidates: the smoothed points inside the outer sphere outside the object seed; the ring's
   // points (the background known by the initialisation, thesis 4.1) apart, for the acceptance.
-  std::vector<Eigen::Vector3d> pts, ring_pts;
+  std::vector<Eigen::Vector3d> pts, ring_pts, near_pts;
   std::size_t candidates = 0;
   for (int y = 0; y < ws.height; ++y) {
     for (int x = 0; x < ws.width; ++x) {
@@ -238,7 +240,11 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
       if (w.outside.at<std::uint8_t>(y, x) || w.object_seed.at<std::uint8_t>(y, x)) continue;
       if ((k++ % stride) != 0 || !std::isfinite(p[x][2])) continue;
       pts.emplace_back(p[x][0], p[x][1], p[x][2]);
-      if (w.background_seed.at<std::uint8_t>(y, x)) ring_pts.push_back(pts.back());
+      if (w.background_seed.at<std::uint8_t>(y, x)) {
+        ring_pts.push_back(pts.back());
+      } else {
+        near_pts.push_back(pts.back());
+      }
     }
   }
   const Eigen::Vector3d up_camera =
@@ -262,6 +268,24 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
   };
   oneclick_detail::Plane plane =
       oneclick_detail::FitPlaneRansac(pts, fit, 7331u, accept, o.support_lo_ransac != 0);
+  // support_near_min_share: no plane reaches the ring (the object stands on a raised platform
+  // whose top lies inside the inner sphere): the plane holding that share of the points inside
+  // the inner sphere, with the same tilt and seed-height tests; only its band is the support.
+  bool near_only = false;
+  if (!plane.valid && o.support_near_min_share > 0 && !near_pts.empty()) {
+    auto accept_near = [&](const oneclick_detail::Plane& h) {
+      const double hs = h.n.dot(seed) + h.d;
+      const double sign = hs >= 0 ? 1.0 : -1.0;
+      if (!(std::abs(hs) > band && sign * h.n.dot(up_camera) >= cos_tilt)) return false;
+      std::size_t in_near = 0;
+      for (const Eigen::Vector3d& p : near_pts) in_near += std::abs(h.n.dot(p) + h.d) < fit;
+      return static_cast<double>(in_near) >=
+             o.support_near_min_share * static_cast<double>(near_pts.size());
+    };
+    plane = oneclick_detail::FitPlaneRansac(near_pts, fit, 7331u, accept_near,
+                                            o.support_lo_ransac != 0);
+    near_only = plane.valid;
+  }
   if (!plane.valid) return cv::Mat();
   if (plane.n.dot(seed) + plane.d < 0) {
     plane.n = -plane.n;
@@ -278,7 +302,7 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
         continue;
       }
       const double h = plane.n.dot(Eigen::Vector3d(p[x][0], p[x][1], p[x][2])) + plane.d;
-      if (h < band) m[x] = 255;
+      if (h < band && (!near_only || h > -band)) m[x] = 255;
     }
   }
   return support;
@@ -290,9 +314,12 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
 // than other_seed_min_share of `object_seed`'s pixels. The seeds' largest size, max_seed_fraction
 // of the image, is scaled to the window (an object filling a fifth of the window is no table).
 // *own (may be null) gets the pixels of the remaining seeds, the clicked object's own (CV_8U
-// window).
+// window). With other_seed_max_size_ratio > 0, a seed holding at least the share that has more than
+// that ratio times the pixels of the seed holding most of `object_seed` is another object's too,
+// and *seed_out (may be null: no cut) gets `object_seed` without that seed's pixels (its part
+// connected to the seed pixel); *seed_out stays empty when nothing is cut.
 cv::Mat OtherObjectsSeeds(const oneclick_detail::Window& w, const cv::Mat& object_seed,
-                          const OneClickOptions& o, cv::Mat* own) {
+                          const OneClickOptions& o, cv::Mat* own, cv::Mat* seed_out) {
   const cv::Size ws = w.rect.size();
   cv::Mat valid(ws, CV_8U, cv::Scalar(0));
   for (int y = 0; y < ws.height; ++y) {
@@ -320,16 +347,64 @@ cv::Mat OtherObjectsSeeds(const oneclick_detail::Window& w, const cv::Mat& objec
     }
   }
   const double min_held = o.other_seed_min_share * cv::countNonZero(object_seed);
+  std::vector<char> ours(held.size(), 0);
+  for (std::size_t k = 1; k < held.size(); ++k) ours[k] = held[k] > 0 && held[k] >= min_held;
+  // other_seed_max_size_ratio: the seed holding most of the object seed is the clicked surface;
+  // another seed reaching into the sphere that is more than the ratio times its size is a larger
+  // neighbour (the book lying on the clicked one): it is another object's, and the object seed
+  // is cut where it crosses into it.
+  std::vector<char> cut(held.size(), 0);
+  if (o.other_seed_max_size_ratio > 0 && seed_out) {
+    std::vector<int> size(held.size(), 0);
+    for (int y = 0; y < ws.height; ++y) {
+      const std::uint16_t* id = seeds.seeds.ptr<std::uint16_t>(y);
+      for (int x = 0; x < ws.width; ++x) {
+        if (id[x] >= 1 && id[x] <= seeds.objects) ++size[id[x]];
+      }
+    }
+    std::size_t primary = 0;
+    for (std::size_t k = 1; k < held.size(); ++k) {
+      if (!primary || held[k] > held[primary]) primary = k;
+    }
+    bool any = false;
+    for (std::size_t k = 1; k < held.size(); ++k) {
+      if (k != primary && ours[k] && size[k] > o.other_seed_max_size_ratio * size[primary]) {
+        cut[k] = 1;
+        any = true;
+      }
+    }
+    if (any) {
+      cv::Mat kept = object_seed.clone();
+      for (int y = 0; y < ws.height; ++y) {
+        const std::uint16_t* id = seeds.seeds.ptr<std::uint16_t>(y);
+        std::uint8_t* m = kept.ptr<std::uint8_t>(y);
+        for (int x = 0; x < ws.width; ++x) {
+          if (id[x] >= 1 && id[x] <= seeds.objects && cut[id[x]]) m[x] = 0;
+        }
+      }
+      cv::Mat anchor(ws, CV_8U, cv::Scalar(0));
+      cv::circle(anchor, w.seed_px, 2, cv::Scalar(255), -1);
+      kept = oneclick_detail::KeepAnchoredComponents(kept, anchor);
+      if (cv::countNonZero(kept) > 0) {
+        *seed_out = kept;
+        for (std::size_t k = 1; k < held.size(); ++k) {
+          if (cut[k]) ours[k] = 0;
+        }
+      } else {
+        std::fill(cut.begin(), cut.end(), 0);
+      }
+    }
+  }
+  const cv::Mat& kept_seed = seed_out && !seed_out->empty() ? *seed_out : object_seed;
   for (int y = 0; y < ws.height; ++y) {
     const std::uint16_t* id = seeds.seeds.ptr<std::uint16_t>(y);
-    const std::uint8_t* os = object_seed.ptr<std::uint8_t>(y);
+    const std::uint8_t* os = kept_seed.ptr<std::uint8_t>(y);
     std::uint8_t* m = others.ptr<std::uint8_t>(y);
     std::uint8_t* mo = own ? own->ptr<std::uint8_t>(y) : nullptr;
     for (int x = 0; x < ws.width; ++x) {
       if (id[x] < 1 || id[x] > seeds.objects) continue;
-      const bool ours = held[id[x]] > 0 && held[id[x]] >= min_held;
-      if (!ours && !os[x]) m[x] = 255;
-      if (ours && mo) mo[x] = 255;
+      if (!ours[id[x]] && !os[x]) m[x] = 255;
+      if (ours[id[x]] && mo) mo[x] = 255;
     }
   }
   return others;
@@ -832,7 +907,9 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   }
   cv::Mat own_seeds;  // the clicked object's plane seeds (empty: not computed)
   if (o.other_seed_min_share > 0) {
-    never |= OtherObjectsSeeds(w, object_seed, o, &own_seeds);
+    cv::Mat cut_seed;
+    never |= OtherObjectsSeeds(w, object_seed, o, &own_seeds, &cut_seed);
+    if (!cut_seed.empty()) object_seed = cut_seed;
     r.timings_s.emplace_back("other_seeds", Since(t0));
     t0 = Clock::now();
   }
@@ -1151,11 +1228,17 @@ bool OneClickOptions::IsValid(std::string* error) const {
         "in [0, 1], support_fit_m > 0");
   }
   if ((support_lo_ransac != 0 && support_lo_ransac != 1) ||
-      !(support_seed_clip_share >= 0 && support_seed_clip_share <= 1)) {
-    return fail("support_lo_ransac must be 0 or 1, support_seed_clip_share in [0, 1]");
+      !(support_seed_clip_share >= 0 && support_seed_clip_share <= 1) ||
+      !(support_near_min_share >= 0 && support_near_min_share <= 1)) {
+    return fail(
+        "support_lo_ransac must be 0 or 1, support_seed_clip_share and support_near_min_share in "
+        "[0, 1]");
   }
   if (!(depth_step_m >= 0) || !(depth_step_weight_scale > 0 && depth_step_weight_scale <= 1)) {
     return fail("need depth_step_m >= 0 and depth_step_weight_scale in (0, 1]");
+  }
+  if (!(other_seed_max_size_ratio >= 0 && std::isfinite(other_seed_max_size_ratio))) {
+    return fail("other_seed_max_size_ratio must be >= 0");
   }
   if (!(other_seed_min_share >= 0 && other_seed_min_share <= 1) ||
       (own_seed_first_region != 0 && own_seed_first_region != 1)) {
@@ -1226,12 +1309,14 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"support_min_ring_share", &o.support_min_ring_share, nullptr, nullptr},
       {"support_fit_m", &o.support_fit_m, nullptr, nullptr},
       {"support_lo_ransac", nullptr, &o.support_lo_ransac, nullptr},
+      {"support_near_min_share", &o.support_near_min_share, nullptr, nullptr},
       {"support_seed_clip_share", &o.support_seed_clip_share, nullptr, nullptr},
       {"ellipsoid_support_feet", nullptr, &o.ellipsoid_support_feet, nullptr},
       {"concave_weight_scale", &o.concave_weight_scale, nullptr, nullptr},
       {"depth_step_m", &o.depth_step_m, nullptr, nullptr},
       {"depth_step_weight_scale", &o.depth_step_weight_scale, nullptr, nullptr},
       {"other_seed_min_share", &o.other_seed_min_share, nullptr, nullptr},
+      {"other_seed_max_size_ratio", &o.other_seed_max_size_ratio, nullptr, nullptr},
       {"own_seed_first_region", nullptr, &o.own_seed_first_region, nullptr},
       {"dml_mu", &o.dml.mu, nullptr, nullptr},
       {"dml_eta", &o.dml.eta, nullptr, nullptr},

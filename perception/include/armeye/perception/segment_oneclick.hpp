@@ -128,6 +128,14 @@ struct OneClickOptions {
   /// judged as the table; 0: the hypotheses as drawn. On by default (suite, docs/seg.md:
   /// clutter-5 object 1 F1 0.60 -> 0.96, mean +0.003).
   int support_lo_ransac = 1;
+  /// > 0: when no plane passes the ring test (an object on a raised platform whose top lies
+  /// inside the inner sphere), the plane holding at least this share of the points inside the
+  /// inner sphere (outside the object seed) within support_fit_m, with the same tilt and
+  /// seed-height tests, is the support; only its band (within support_inlier_m on either side)
+  /// is never the object, not what lies below it. 0 = off. Beyond the thesis; 0.35 chosen on the
+  /// whole suite (0.2 and 0.35 give the same F1: off-plane-3 object 2, the box on the shelf,
+  /// 0.74 -> 0.95; docs/seg.md, session 11).
+  double support_near_min_share = 0.35;
   /// > 0: the object seed loses its points lower than min(support_inlier_m, this share of the
   /// seed point's height) above the supporting plane (kept whole when nothing connected to the
   /// seed pixel is left); they stay free pixels, only the first models do not learn them as the
@@ -144,10 +152,12 @@ struct OneClickOptions {
   /// Factor on the eq. 4.4 n-link weight of the edges whose junction type is concave (figure
   /// 4.4; 1 = the thesis). An object's contact with the support and with a touching neighbour
   /// is concave, its own faces meet convexly: a cheaper concave edge lets the region run down a
-  /// cylinder's side to the table and stop at the neighbour. Beyond the thesis; 0.5 chosen on the
-  /// whole suite (1 / 0.7 / 0.5 / 0.35 / 0.2: F1 0.892 / 0.898 / 0.901 / 0.884 / 0.865,
-  /// docs/seg.md; below 0.35 the region encloses the neighbours, whose table contact is cheap).
-  double concave_weight_scale = 0.5;
+  /// cylinder's side to the table and stop at the neighbour. Beyond the thesis; chosen on the
+  /// whole suite: 0.5 in session 9 (1 / 0.7 / 0.5 / 0.35 / 0.2: F1 0.892 / 0.898 / 0.901 / 0.884
+  /// / 0.865; below 0.35 the region encloses the neighbours, whose table contact is cheap), 0.6
+  /// with session 10-11's plane seeds and supports (0.4 / 0.5 / 0.6 / 0.65 / 0.7: 0.9371 /
+  /// 0.9378 / 0.9392 / 0.9391 / 0.9390; docs/seg.md, session 11).
+  double concave_weight_scale = 0.6;
   /// > 0: an edge whose ends' smoothed depths differ by more than this (an occluding contour:
   /// one object in front of another) has its eq. 4.4 n-link weight times depth_step_weight_scale.
   /// Beyond the thesis; 0 = off. 2 cm chosen on the whole suite (off / 0.5 / 1 / 1.5 / 2 / 3 cm:
@@ -162,6 +172,14 @@ struct OneClickOptions {
   /// stacked neighbour, kept apart by its depth edges and creases) and never the object outside
   /// the object seed. 0 = off. 0.02 chosen on the whole suite (docs/seg.md, session 10).
   double other_seed_min_share = 0.02;
+  /// > 0 (with other_seed_min_share > 0): a seed reaching into the object seed (holding at least
+  /// other_seed_min_share of it) that has more than this many times the pixels of the seed holding
+  /// most of the object seed is another object's (a larger neighbour the sphere reaches into: the
+  /// book lying on the clicked one), and the object seed is cut where it crosses into it (its
+  /// part connected to the seed pixel is kept; nothing is cut when none would be left). 0 = off.
+  /// Beyond the thesis; 3 chosen on the whole suite (2 / 3 / 5 give the same F1: stacked-2
+  /// object 1 0.37 -> 0.64, nothing else changes; docs/seg.md, session 11).
+  double other_seed_max_size_ratio = 3.0;
   /// 1 (with other_seed_min_share > 0): the first iteration's region, which the first models
   /// (KDEs, ellipsoid, metric) learn, is the object seed and the clicked object's own plane seeds
   /// (those holding >= other_seed_min_share of the object seed), so the first ellipsoid spans the
