@@ -21,6 +21,7 @@
 #include "armeye/perception/segment_eval.hpp"
 #include "command.hpp"
 #include "segment_params_file.hpp"
+#include "suite_depth_cache.hpp"
 
 namespace armeye::cli {
 namespace {
@@ -153,31 +154,6 @@ cv::Mat GrabCutLabels(const cv::Mat& image, const SeedResult& seeds, int window_
   return labels;
 }
 
-// The reconstructed-depth cache of the suite mode: raw CV_32F (depth in metres, NaN unknown, or
-// its confidence 0..1) after two int32 (width, height); <scan>.f32 and <scan>.conf.f32 per scan,
-// valid for the depth code that wrote them.
-void WriteDepthCache(const std::string& path, const cv::Mat& depth_m) {
-  std::ofstream f(path, std::ios::binary);
-  const std::int32_t wh[2] = {depth_m.cols, depth_m.rows};
-  f.write(reinterpret_cast<const char*>(wh), sizeof wh);
-  const cv::Mat c = depth_m.isContinuous() ? depth_m : depth_m.clone();
-  f.write(reinterpret_cast<const char*>(c.data), static_cast<std::streamsize>(c.total() * 4));
-  if (!f) throw std::runtime_error(path + ": cannot write the depth cache");
-}
-
-cv::Mat ReadDepthCache(const std::string& path, cv::Size expected) {
-  std::ifstream f(path, std::ios::binary);
-  std::int32_t wh[2] = {0, 0};
-  f.read(reinterpret_cast<char*>(wh), sizeof wh);
-  if (!f || wh[0] != expected.width || wh[1] != expected.height) {
-    throw std::runtime_error(path + ": depth cache does not match the scan's camera size");
-  }
-  cv::Mat d(expected, CV_32F);
-  f.read(reinterpret_cast<char*>(d.data), static_cast<std::streamsize>(d.total() * 4));
-  if (!f) throw std::runtime_error(path + ": truncated depth cache");
-  return d;
-}
-
 std::vector<fs::path> SuiteScans(const std::string& dir, const std::string& split) {
   std::vector<fs::path> scans;
   for (const auto& e : fs::directory_iterator(dir)) {
@@ -211,30 +187,11 @@ int RunSuite(const EvalSegmentOptions& opt) {
       in.depth_m = scan.ref().gt_depth_m;
       if (in.depth_m.empty()) throw std::runtime_error(dir.string() + ": no reference gt depth");
     } else {
-      const fs::path cached = opt.depth_cache.empty()
-                                  ? fs::path()
-                                  : fs::path(opt.depth_cache) / (dir.filename().string() + ".f32");
-      const fs::path cached_conf =
-          opt.depth_cache.empty()
-              ? fs::path()
-              : fs::path(opt.depth_cache) / (dir.filename().string() + ".conf.f32");
-      // A cache from before the confidence was cached is rebuilt.
-      if (!cached.empty() && fs::exists(cached) && fs::exists(cached_conf)) {
-        in.depth_m = ReadDepthCache(cached.string(), scan.camera.size());
-        in.confidence = ReadDepthCache(cached_conf.string(), scan.camera.size());
-        in.camera = scan.camera.Undistorted();
-      } else {
-        const auto t0 = Clock::now();
-        const DepthResult d = ReconstructDepth(scan);
-        depth_s = std::chrono::duration<double>(Clock::now() - t0).count();
-        in.depth_m = d.depth_m;
-        in.confidence = d.confidence;
-        in.camera = d.camera;
-        if (!cached.empty()) {
-          WriteDepthCache(cached.string(), d.depth_m);
-          WriteDepthCache(cached_conf.string(), d.confidence);
-        }
-      }
+      const SuiteDepth d = SuiteReconstructedDepth(scan, dir.filename().string(), opt.depth_cache);
+      depth_s = d.reconstruct_s;
+      in.depth_m = d.depth_m;
+      in.confidence = d.confidence;
+      in.camera = d.camera;
     }
     const SegmentResult r = Segment(in, params);
     const SegmentationScore s = EvaluateSegmentation(scan.gt.labels, r.labels);

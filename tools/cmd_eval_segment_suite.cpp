@@ -21,6 +21,7 @@
 #include "armeye/perception/segment_oneclick.hpp"
 #include "command.hpp"
 #include "segment_params_file.hpp"
+#include "suite_depth_cache.hpp"
 
 namespace armeye::cli {
 namespace {
@@ -48,32 +49,6 @@ void ApplyOneClickSetting(const std::string& kv, OneClickOptions* o) {
   if (!SetOneClickOption(o, key, v, &error))
     throw std::runtime_error("eval segment-suite: --ch4-set: " + error +
                              " (configs/oneclick_params.yaml lists the keys)");
-}
-
-// The reconstructed-depth cache (--depth-cache), the format of `eval segment --suite
-// --depth-cache` (one folder serves both): raw CV_32F (depth in metres, NaN unknown, or its
-// confidence 0..1) after two int32 (width, height); <scan>.f32 and <scan>.conf.f32 per scan,
-// valid for the depth code that wrote them.
-void WriteDepthCache(const fs::path& path, const cv::Mat& m) {
-  std::ofstream f(path, std::ios::binary);
-  const std::int32_t wh[2] = {m.cols, m.rows};
-  f.write(reinterpret_cast<const char*>(wh), sizeof wh);
-  const cv::Mat c = m.isContinuous() ? m : m.clone();
-  f.write(reinterpret_cast<const char*>(c.data), static_cast<std::streamsize>(c.total() * 4));
-  if (!f) throw std::runtime_error(path.string() + ": cannot write the depth cache");
-}
-
-cv::Mat ReadDepthCache(const fs::path& path, cv::Size expected) {
-  std::ifstream f(path, std::ios::binary);
-  std::int32_t wh[2] = {0, 0};
-  f.read(reinterpret_cast<char*>(wh), sizeof wh);
-  if (!f || wh[0] != expected.width || wh[1] != expected.height) {
-    throw std::runtime_error(path.string() + ": depth cache does not match the scan's camera size");
-  }
-  cv::Mat d(expected, CV_32F);
-  f.read(reinterpret_cast<char*>(d.data), static_cast<std::streamsize>(d.total() * 4));
-  if (!f) throw std::runtime_error(path.string() + ": truncated depth cache");
-  return d;
 }
 
 struct Series {
@@ -185,27 +160,10 @@ int RunSuite(const SuiteOptions& opt) {
       in.depth_m = scan.ref().gt_depth_m;
       if (in.depth_m.empty()) throw std::runtime_error(dir.string() + ": no reference gt depth");
     } else {
-      const fs::path cached = opt.depth_cache.empty()
-                                  ? fs::path()
-                                  : fs::path(opt.depth_cache) / (dir.filename().string() + ".f32");
-      const fs::path cached_conf =
-          opt.depth_cache.empty()
-              ? fs::path()
-              : fs::path(opt.depth_cache) / (dir.filename().string() + ".conf.f32");
-      if (!cached.empty() && fs::exists(cached) && fs::exists(cached_conf)) {
-        in.depth_m = ReadDepthCache(cached, scan.camera.size());
-        in.confidence = ReadDepthCache(cached_conf, scan.camera.size());
-        in.camera = scan.camera.Undistorted();  // the camera ReconstructDepth returns
-      } else {
-        const DepthResult d = ReconstructDepth(scan);
-        in.depth_m = d.depth_m;
-        in.confidence = d.confidence;  // ch3's seed_min_confidence; cropped into every window
-        in.camera = d.camera;
-        if (!cached.empty()) {
-          WriteDepthCache(cached, d.depth_m);
-          WriteDepthCache(cached_conf, d.confidence);
-        }
-      }
+      const SuiteDepth d = SuiteReconstructedDepth(scan, dir.filename().string(), opt.depth_cache);
+      in.depth_m = d.depth_m;
+      in.confidence = d.confidence;  // ch3's seed_min_confidence; cropped into every window
+      in.camera = d.camera;
     }
     double max_id = 0;
     cv::minMaxLoc(scan.gt.labels, nullptr, &max_id);

@@ -338,17 +338,25 @@ TEST(SegmentAtPixel, GivesChapterFourItsOwnObjectSeedRadiusAndLeavesTheBaselines
   EXPECT_FALSE(own.IsValid(nullptr));
 }
 
-TEST(SegmentAtPixel, StopsAtTheDepthStepToATouchingObjectThatLooksTheSame) {
-  Scene s = TableWithBox(false, 6);
+// TableWithBox(false, seed) seen from above, with two boxes side by side painted like each other
+// and like the table around them (the 60 x 50 px patch at (90, 60)); the truth is the clicked one.
+Scene TwoBoxesPaintedAlike(std::uint32_t seed, const cv::Rect& clicked, const cv::Rect& neighbour,
+                           float clicked_grey, float neighbour_grey) {
+  Scene s = TableWithBox(false, seed);
   s.in.T_base_camera = CameraLookingDown();
+  PaintLikeTheTable(&s, cv::Rect(90, 60, 60, 50), 0.8f);
+  PaintLikeTheTable(&s, clicked, clicked_grey);
+  PaintLikeTheTable(&s, neighbour, neighbour_grey);
+  s.truth.setTo(0);
+  s.truth(clicked).setTo(255);
+  return s;
+}
+
+TEST(SegmentAtPixel, StopsAtTheDepthStepToATouchingObjectThatLooksTheSame) {
   // Two boxes painted like each other (and the table), side by side in the image: the clicked
   // one 5 cm high, its neighbour 8 cm high, so their shared edge is a 3 cm depth step.
   const cv::Rect clicked(100, 65, 40, 40), neighbour(140, 65, 24, 40);
-  PaintLikeTheTable(&s, cv::Rect(90, 60, 60, 50), 0.8f);
-  PaintLikeTheTable(&s, clicked, 0.75f);
-  PaintLikeTheTable(&s, neighbour, 0.72f);
-  s.truth.setTo(0);
-  s.truth(clicked).setTo(255);
+  const Scene s = TwoBoxesPaintedAlike(6, clicked, neighbour, 0.75f, 0.72f);
   OneClickOptions o;
   o.depth_median_ksize = 1;
   o.nu = 0.3;  // a flat metric: the n-links barely see the depth feature, the neighbour joins
@@ -367,14 +375,8 @@ TEST(SegmentAtPixel, KeepsATouchingObjectWithItsOwnChapterThreeSeedOutOfTheRegio
   // The scene of the depth-step test without the depth-step factor: with a flat metric the
   // neighbour joins unless its own plane seed (split from the clicked box's at their depth edge)
   // is hard background.
-  Scene s = TableWithBox(false, 6);
-  s.in.T_base_camera = CameraLookingDown();
   const cv::Rect clicked(100, 65, 40, 40), neighbour(140, 65, 24, 40);
-  PaintLikeTheTable(&s, cv::Rect(90, 60, 60, 50), 0.8f);
-  PaintLikeTheTable(&s, clicked, 0.75f);
-  PaintLikeTheTable(&s, neighbour, 0.72f);
-  s.truth.setTo(0);
-  s.truth(clicked).setTo(255);
+  const Scene s = TwoBoxesPaintedAlike(6, clicked, neighbour, 0.75f, 0.72f);
   OneClickOptions o;
   o.depth_median_ksize = 1;
   o.nu = 0.3;
@@ -417,14 +419,8 @@ TEST(SegmentAtPixel, CutsTheObjectSeedWhereItReachesIntoALargerNeighboursPlaneSe
   // onto the larger box's top, so the larger box's plane seed (8.6 times the clicked box's)
   // holds 6 % of the object seed and, as the clicked object's own, is learned by the first models
   // and joins; with the size rule it is another object's and the object seed stops at it.
-  Scene s = TableWithBox(false, 8);
-  s.in.T_base_camera = CameraLookingDown();
   const cv::Rect clicked(96, 70, 16, 40), neighbour(112, 60, 40, 50);
-  PaintLikeTheTable(&s, cv::Rect(90, 60, 60, 50), 0.8f);
-  PaintLikeTheTable(&s, clicked, 0.77f);
-  PaintLikeTheTable(&s, neighbour, 0.76f);
-  s.truth.setTo(0);
-  s.truth(clicked).setTo(255);
+  const Scene s = TwoBoxesPaintedAlike(8, clicked, neighbour, 0.77f, 0.76f);
   OneClickOptions o;
   o.depth_median_ksize = 1;
   o.other_seed_max_size_ratio = 0;
