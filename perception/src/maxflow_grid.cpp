@@ -18,6 +18,16 @@ bool BadCap(Cap c) {
   }
 }
 
+// !BadCap(c), as a comparison without branches (NaN fails both).
+template <typename Cap>
+bool GoodCap(Cap c) {
+  if constexpr (std::is_integral_v<Cap>) {
+    return c >= 0;
+  } else {
+    return (c >= Cap(0)) & (c <= std::numeric_limits<Cap>::max());
+  }
+}
+
 template <typename Cap>
 bool InGrid(int x, int y, int k, int w, int h) {
   const int nx = x + kGridDx[k];
@@ -174,36 +184,87 @@ void GridMaxFlow<Cap>::Init(const GridGraph8<Cap>& g) {
     clear_node(static_cast<std::size_t>(x));
     clear_node(static_cast<std::size_t>(hp_ - 1) * wp_ + x);
   }
-  bool bad = false;
+  // Validity (BadCap) is accumulated without branches so that the copy loops vectorise.
+  bool ok = true;
   for (int y = 0; y < h; ++y) {
     clear_node(static_cast<std::size_t>(y + 1) * wp_);
     clear_node(static_cast<std::size_t>(y + 1) * wp_ + wp_ - 1);
-    const bool edge_row = y == 0 || y == h - 1;
     const std::size_t row_in = static_cast<std::size_t>(y) * w;
     const std::int32_t row_p = (y + 1) * wp_ + 1;
-    std::copy_n(&g.arc_cap[row_in * 8], static_cast<std::size_t>(w) * 8,
-                &rc_[static_cast<std::size_t>(row_p) * 8]);
-    for (int x = 0; x < w; ++x) {
-      const std::size_t i = row_in + x;
-      const std::int32_t p = row_p + x;
-      const Cap* src = &g.arc_cap[i * 8];
-      for (int k = 0; k < 8; ++k) bad |= BadCap(src[k]);
-      if (edge_row || x == 0 || x == w - 1) {
-        for (int k = 0; k < 8; ++k) {
-          if (src[k] != Cap(0) && !InGrid<Cap>(x, y, k, w, h)) bad = true;
-        }
-      }
-      const Cap cs = g.source_cap[i];
-      const Cap ct = g.sink_cap[i];
-      bad |= BadCap(cs) || BadCap(ct);
-      flow_ += static_cast<Flow>(std::min(cs, ct));
-      SetTerminal(p, cs - ct);
+    const Cap* src = &g.arc_cap[row_in * 8];
+    Cap* dst = &rc_[static_cast<std::size_t>(row_p) * 8];
+    const std::size_t n_row = static_cast<std::size_t>(w) * 8;
+    std::int32_t row_ok = 1;  // an int, not a bool, so that the reduction vectorises
+    for (std::size_t j = 0; j < n_row; ++j) {
+      const Cap c = src[j];
+      dst[j] = c;
+      row_ok &= static_cast<std::int32_t>(GoodCap(c));
     }
+    // Arcs leaving the grid: only pixels on the border have them.
+    for (int x = 0; x < w; ++x) {
+      if (x == 1 && y != 0 && y != h - 1) x = std::max(1, w - 1);
+      const Cap* a = &src[static_cast<std::size_t>(x) * 8];
+      for (int k = 0; k < 8; ++k) {
+        if (a[k] != Cap(0) && !InGrid<Cap>(x, y, k, w, h)) ok = false;
+      }
+    }
+    const Cap* cs = &g.source_cap[row_in];
+    const Cap* ct = &g.sink_cap[row_in];
+    Node* nd = &nodes_[static_cast<std::size_t>(row_p)];
+    for (int x = 0; x < w; ++x) {
+      row_ok &= static_cast<std::int32_t>(GoodCap(cs[x]));
+      row_ok &= static_cast<std::int32_t>(GoodCap(ct[x]));
+      flow_ += static_cast<Flow>(std::min(cs[x], ct[x]));
+      nd[x].tr = cs[x] - ct[x];
+    }
+    ok &= row_ok != 0;
   }
+  const bool bad = !ok;
   if (bad) {
     std::string e;
     g.IsValid(&e);
     throw std::invalid_argument(e);
+  }
+  StartTrees();
+}
+
+template <typename Cap>
+void GridMaxFlow<Cap>::StartTrees() {
+  const int w = wp_ - 2, h = hp_ - 2;
+  PushDirect(w, h);
+  for (int y = 0; y < h; ++y) {
+    const std::int32_t row_p = (y + 1) * wp_ + 1;
+    for (std::int32_t p = row_p; p < row_p + w; ++p) {
+      SetTerminal(p, nodes_[static_cast<std::size_t>(p)].tr);
+    }
+  }
+}
+
+template <typename Cap>
+void GridMaxFlow<Cap>::PushDirect(int w, int h) {
+  Cap* rc = rc_.data();
+  Node* nd = nodes_.data();
+  for (int y = 0; y < h; ++y) {
+    const std::int32_t row_p = (y + 1) * wp_ + 1;
+    for (std::int32_t p = row_p; p < row_p + w; ++p) {
+      Cap tp = nd[p].tr;
+      if (!(tp > Cap(0))) continue;
+      Cap* r = rc + static_cast<std::size_t>(p) * 8;
+      for (int k = 0; k < 8; ++k) {
+        const std::int32_t q = p + off_[k];
+        const Cap tq = nd[q].tr;
+        if (!(tq < Cap(0)) || !(r[k] > Cap(0))) continue;
+        const Cap b = std::min(std::min(tp, r[k]), static_cast<Cap>(-tq));
+        r[k] -= b;
+        rc[static_cast<std::size_t>(q) * 8 + (7 - k)] += b;
+        tp -= b;
+        nd[q].tr = tq + b;
+        flow_ += static_cast<Flow>(b);
+        ++stats_.augmentations;
+        if (!(tp > Cap(0))) break;
+      }
+      nd[p].tr = tp;
+    }
   }
 }
 
@@ -486,9 +547,10 @@ typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Resolve(const GridGraph8<Cap>&
       const Cap a = std::max(tr, Cap(0)) + add_s[i];
       const Cap b = std::max(static_cast<Cap>(-tr), Cap(0)) + add_t[i];
       flow_ += static_cast<Flow>(std::min(a, b));
-      SetTerminal(p, a - b);
+      nodes_[static_cast<std::size_t>(p)].tr = a - b;
     }
   }
+  StartTrees();
   prev_ = graph;
   return Run();
 }

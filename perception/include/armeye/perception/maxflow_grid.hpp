@@ -104,6 +104,13 @@ class GridMaxFlow {
   static constexpr std::uint8_t kFree = 10;
 
   void Init(const GridGraph8<Cap>& graph);
+  // Saturates the paths source -> i -> j -> sink of one arc (node i with terminal residual > 0,
+  // neighbour j with terminal residual < 0) in one sweep before the search: a valid
+  // augmentation of a feasible flow, so the max-flow value and minimal cut are unchanged;
+  // it spares Run one growth step, augmentation and orphan pass per such path.
+  void PushDirect(int w, int h);
+  // PushDirect, then SetTerminal of every pixel with its terminal residual in Node::tr.
+  void StartTrees();
   Flow Run();  // grows, augments and adopts until no augmenting path is left
   void SetActive(std::int32_t i);
   // Node i starts afresh with terminal residual tr: a non-zero one roots it in the source
