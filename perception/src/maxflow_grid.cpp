@@ -111,7 +111,7 @@ double GridGraph8<Cap>::CutCost(const std::vector<std::uint8_t>& source_side) co
 template <typename Cap>
 void GridMaxFlow<Cap>::SetTerminal(std::int32_t i, Cap tr) {
   Node& nd = nodes_[static_cast<std::size_t>(i)];
-  nd = Node{tr, -1, 0, 0, kFree, 0};
+  nd = Node{tr, 0, 0, kFree, 0, 0};
   if (tr != Cap(0)) {
     nd.parent = kTerminal;
     nd.sink = tr < Cap(0);
@@ -124,7 +124,9 @@ template <typename Cap>
 void GridMaxFlow<Cap>::ResetTrees() {
   orphans_.clear();
   orphan_head_ = 0;
-  queue_head_ = queue_tail_ = -1;
+  queue_.clear();
+  queue_next_.clear();
+  queue_head_ = 0;
   time_ = 0;
   stats_ = {};
 }
@@ -132,27 +134,25 @@ void GridMaxFlow<Cap>::ResetTrees() {
 template <typename Cap>
 void GridMaxFlow<Cap>::SetActive(std::int32_t i) {
   Node& n = nodes_[static_cast<std::size_t>(i)];
-  if (n.next >= 0) return;
-  if (queue_tail_ >= 0) {
-    nodes_[static_cast<std::size_t>(queue_tail_)].next = i;
-  } else {
-    queue_head_ = i;
-  }
-  queue_tail_ = i;
-  n.next = i;
+  if (n.active) return;
+  n.active = 1;
+  queue_next_.push_back(i);
 }
 
 template <typename Cap>
 std::int32_t GridMaxFlow<Cap>::NextActive() {
-  while (queue_head_ >= 0) {
-    const std::int32_t i = queue_head_;
+  for (;;) {
+    if (queue_head_ == queue_.size()) {
+      if (queue_next_.empty()) return -1;
+      queue_.swap(queue_next_);
+      queue_next_.clear();
+      queue_head_ = 0;
+    }
+    const std::int32_t i = queue_[queue_head_++];
     Node& n = nodes_[static_cast<std::size_t>(i)];
-    queue_head_ = n.next == i ? -1 : n.next;
-    if (queue_head_ < 0) queue_tail_ = -1;
-    n.next = -1;
+    n.active = 0;
     if (n.parent != kFree) return i;
   }
-  return -1;
 }
 
 template <typename Cap>
@@ -172,9 +172,11 @@ void GridMaxFlow<Cap>::Init(const GridGraph8<Cap>& g) {
   const std::size_t n = static_cast<std::size_t>(wp_) * static_cast<std::size_t>(hp_);
   rc_.resize(n * 8);
   nodes_.resize(n);
+  queue_.reserve(n);
+  queue_next_.reserve(n);
   ResetTrees();
   flow_ = 0;
-  const Node free_node{Cap(0), -1, 0, 0, kFree, 0};
+  const Node free_node{Cap(0), 0, 0, kFree, 0, 0};
   // Padding: one ring of nodes with no capacity, never in a tree. Every entry is written once.
   auto clear_node = [&](std::size_t p) {
     nodes_[p] = free_node;
@@ -563,7 +565,7 @@ typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Run() {
   for (;;) {
     std::int32_t i = current;
     if (i >= 0) {
-      nd[i].next = -1;
+      nd[i].active = 0;
       if (nd[i].parent == kFree) i = -1;
     }
     if (i < 0) {
@@ -620,7 +622,7 @@ typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Run() {
       current = -1;
       continue;
     }
-    n.next = i;  // keep i marked active while it is being reprocessed
+    n.active = 1;  // keep i marked active while it is being reprocessed
     current = i;
     if (!n.sink) {
       Augment(i, i + off_[found], found);

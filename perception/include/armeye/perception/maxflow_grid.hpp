@@ -6,7 +6,7 @@
 // adopted with the timestamp/distance heuristic) specialised for that topology: no arc or node
 // pointers, a neighbour is an index offset on a grid padded by one pixel of zero capacity, the
 // residual capacities of one node's eight arcs share a 32-byte block, and node state is 16
-// bytes. Written from the published algorithm (Boykov and Kolmogorov, PAMI 2004); no GPL code.
+// bytes (float and int32 capacities). Written from the published algorithm (Boykov and Kolmogorov, PAMI 2004); no GPL code.
 //
 // Inputs: a GridGraph8 (terminal capacities per pixel, eight directed arc capacities per pixel).
 // Output: the max-flow value (= min-cut cost) and the minimal source side of a minimum cut (the
@@ -93,11 +93,11 @@ class GridMaxFlow {
  private:
   struct Node {
     Cap tr;               // terminal residual: > 0 to the source, < 0 to the sink
-    std::int32_t next;    // active-queue link: -1 not active, self = last in queue
     std::int32_t ts;      // timestamp of the distance estimate
     std::int32_t dist;    // distance to the terminal along tree parents
     std::uint8_t parent;  // 0..7 direction to parent, kTerminal, kOrphan or kFree
     std::uint8_t sink;    // 1 in the sink tree
+    std::uint8_t active;  // 1 while in the active queue (or being processed)
   };
   static constexpr std::uint8_t kTerminal = 8;
   static constexpr std::uint8_t kOrphan = 9;
@@ -129,7 +129,11 @@ class GridMaxFlow {
   std::vector<Node> nodes_;
   std::vector<std::int32_t> orphans_;
   std::size_t orphan_head_ = 0;
-  std::int32_t queue_head_ = -1, queue_tail_ = -1;
+  // Active queue (FIFO) as two lists: queue_ is read from queue_head_ on, new active nodes are
+  // appended to queue_next_, which becomes queue_ when queue_ is used up (as libmaxflow's two
+  // lists). Each holds a node at most once, so neither outgrows the grid.
+  std::vector<std::int32_t> queue_, queue_next_;
+  std::size_t queue_head_ = 0;
   std::int32_t time_ = 0;
   Flow flow_ = 0;
   std::vector<std::uint8_t> source_side_;
