@@ -18,6 +18,16 @@ bool BadCap(Cap c) {
   }
 }
 
+// !BadCap(c), as a comparison without branches (NaN fails both).
+template <typename Cap>
+bool GoodCap(Cap c) {
+  if constexpr (std::is_integral_v<Cap>) {
+    return c >= 0;
+  } else {
+    return (c >= Cap(0)) & (c <= std::numeric_limits<Cap>::max());
+  }
+}
+
 template <typename Cap>
 bool InGrid(int x, int y, int k, int w, int h) {
   const int nx = x + kGridDx[k];
@@ -101,7 +111,7 @@ double GridGraph8<Cap>::CutCost(const std::vector<std::uint8_t>& source_side) co
 template <typename Cap>
 void GridMaxFlow<Cap>::SetTerminal(std::int32_t i, Cap tr) {
   Node& nd = nodes_[static_cast<std::size_t>(i)];
-  nd = Node{tr, -1, 0, 0, kFree, 0};
+  nd = Node{tr, 0, 0, kFree, 0, 0};
   if (tr != Cap(0)) {
     nd.parent = kTerminal;
     nd.sink = tr < Cap(0);
@@ -114,7 +124,9 @@ template <typename Cap>
 void GridMaxFlow<Cap>::ResetTrees() {
   orphans_.clear();
   orphan_head_ = 0;
-  queue_head_ = queue_tail_ = -1;
+  queue_.clear();
+  queue_next_.clear();
+  queue_head_ = 0;
   time_ = 0;
   stats_ = {};
 }
@@ -122,27 +134,25 @@ void GridMaxFlow<Cap>::ResetTrees() {
 template <typename Cap>
 void GridMaxFlow<Cap>::SetActive(std::int32_t i) {
   Node& n = nodes_[static_cast<std::size_t>(i)];
-  if (n.next >= 0) return;
-  if (queue_tail_ >= 0) {
-    nodes_[static_cast<std::size_t>(queue_tail_)].next = i;
-  } else {
-    queue_head_ = i;
-  }
-  queue_tail_ = i;
-  n.next = i;
+  if (n.active) return;
+  n.active = 1;
+  queue_next_.push_back(i);
 }
 
 template <typename Cap>
 std::int32_t GridMaxFlow<Cap>::NextActive() {
-  while (queue_head_ >= 0) {
-    const std::int32_t i = queue_head_;
+  for (;;) {
+    if (queue_head_ == queue_.size()) {
+      if (queue_next_.empty()) return -1;
+      queue_.swap(queue_next_);
+      queue_next_.clear();
+      queue_head_ = 0;
+    }
+    const std::int32_t i = queue_[queue_head_++];
     Node& n = nodes_[static_cast<std::size_t>(i)];
-    queue_head_ = n.next == i ? -1 : n.next;
-    if (queue_head_ < 0) queue_tail_ = -1;
-    n.next = -1;
+    n.active = 0;
     if (n.parent != kFree) return i;
   }
-  return -1;
 }
 
 template <typename Cap>
@@ -162,9 +172,11 @@ void GridMaxFlow<Cap>::Init(const GridGraph8<Cap>& g) {
   const std::size_t n = static_cast<std::size_t>(wp_) * static_cast<std::size_t>(hp_);
   rc_.resize(n * 8);
   nodes_.resize(n);
+  queue_.reserve(n);
+  queue_next_.reserve(n);
   ResetTrees();
   flow_ = 0;
-  const Node free_node{Cap(0), -1, 0, 0, kFree, 0};
+  const Node free_node{Cap(0), 0, 0, kFree, 0, 0};
   // Padding: one ring of nodes with no capacity, never in a tree. Every entry is written once.
   auto clear_node = [&](std::size_t p) {
     nodes_[p] = free_node;
@@ -174,36 +186,87 @@ void GridMaxFlow<Cap>::Init(const GridGraph8<Cap>& g) {
     clear_node(static_cast<std::size_t>(x));
     clear_node(static_cast<std::size_t>(hp_ - 1) * wp_ + x);
   }
-  bool bad = false;
+  // Validity (BadCap) is accumulated without branches so that the copy loops vectorise.
+  bool ok = true;
   for (int y = 0; y < h; ++y) {
     clear_node(static_cast<std::size_t>(y + 1) * wp_);
     clear_node(static_cast<std::size_t>(y + 1) * wp_ + wp_ - 1);
-    const bool edge_row = y == 0 || y == h - 1;
     const std::size_t row_in = static_cast<std::size_t>(y) * w;
     const std::int32_t row_p = (y + 1) * wp_ + 1;
-    std::copy_n(&g.arc_cap[row_in * 8], static_cast<std::size_t>(w) * 8,
-                &rc_[static_cast<std::size_t>(row_p) * 8]);
-    for (int x = 0; x < w; ++x) {
-      const std::size_t i = row_in + x;
-      const std::int32_t p = row_p + x;
-      const Cap* src = &g.arc_cap[i * 8];
-      for (int k = 0; k < 8; ++k) bad |= BadCap(src[k]);
-      if (edge_row || x == 0 || x == w - 1) {
-        for (int k = 0; k < 8; ++k) {
-          if (src[k] != Cap(0) && !InGrid<Cap>(x, y, k, w, h)) bad = true;
-        }
-      }
-      const Cap cs = g.source_cap[i];
-      const Cap ct = g.sink_cap[i];
-      bad |= BadCap(cs) || BadCap(ct);
-      flow_ += static_cast<Flow>(std::min(cs, ct));
-      SetTerminal(p, cs - ct);
+    const Cap* src = &g.arc_cap[row_in * 8];
+    Cap* dst = &rc_[static_cast<std::size_t>(row_p) * 8];
+    const std::size_t n_row = static_cast<std::size_t>(w) * 8;
+    std::int32_t row_ok = 1;  // an int, not a bool, so that the reduction vectorises
+    for (std::size_t j = 0; j < n_row; ++j) {
+      const Cap c = src[j];
+      dst[j] = c;
+      row_ok &= static_cast<std::int32_t>(GoodCap(c));
     }
+    // Arcs leaving the grid: only pixels on the border have them.
+    for (int x = 0; x < w; ++x) {
+      if (x == 1 && y != 0 && y != h - 1) x = std::max(1, w - 1);
+      const Cap* a = &src[static_cast<std::size_t>(x) * 8];
+      for (int k = 0; k < 8; ++k) {
+        if (a[k] != Cap(0) && !InGrid<Cap>(x, y, k, w, h)) ok = false;
+      }
+    }
+    const Cap* cs = &g.source_cap[row_in];
+    const Cap* ct = &g.sink_cap[row_in];
+    Node* nd = &nodes_[static_cast<std::size_t>(row_p)];
+    for (int x = 0; x < w; ++x) {
+      row_ok &= static_cast<std::int32_t>(GoodCap(cs[x]));
+      row_ok &= static_cast<std::int32_t>(GoodCap(ct[x]));
+      flow_ += static_cast<Flow>(std::min(cs[x], ct[x]));
+      nd[x].tr = cs[x] - ct[x];
+    }
+    ok &= row_ok != 0;
   }
+  const bool bad = !ok;
   if (bad) {
     std::string e;
     g.IsValid(&e);
     throw std::invalid_argument(e);
+  }
+  StartTrees();
+}
+
+template <typename Cap>
+void GridMaxFlow<Cap>::StartTrees() {
+  const int w = wp_ - 2, h = hp_ - 2;
+  PushDirect(w, h);
+  for (int y = 0; y < h; ++y) {
+    const std::int32_t row_p = (y + 1) * wp_ + 1;
+    for (std::int32_t p = row_p; p < row_p + w; ++p) {
+      SetTerminal(p, nodes_[static_cast<std::size_t>(p)].tr);
+    }
+  }
+}
+
+template <typename Cap>
+void GridMaxFlow<Cap>::PushDirect(int w, int h) {
+  Cap* rc = rc_.data();
+  Node* nd = nodes_.data();
+  for (int y = 0; y < h; ++y) {
+    const std::int32_t row_p = (y + 1) * wp_ + 1;
+    for (std::int32_t p = row_p; p < row_p + w; ++p) {
+      Cap tp = nd[p].tr;
+      if (!(tp > Cap(0))) continue;
+      Cap* r = rc + static_cast<std::size_t>(p) * 8;
+      for (int k = 0; k < 8; ++k) {
+        const std::int32_t q = p + off_[k];
+        const Cap tq = nd[q].tr;
+        if (!(tq < Cap(0)) || !(r[k] > Cap(0))) continue;
+        const Cap b = std::min(std::min(tp, r[k]), static_cast<Cap>(-tq));
+        r[k] -= b;
+        rc[static_cast<std::size_t>(q) * 8 + (7 - k)] += b;
+        tp -= b;
+        nd[q].tr = tq + b;
+        flow_ += static_cast<Flow>(b);
+        ++stats_.augmentations;
+        if (!(tp > Cap(0))) break;
+      }
+      nd[p].tr = tp;
+    }
   }
 }
 
@@ -486,9 +549,10 @@ typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Resolve(const GridGraph8<Cap>&
       const Cap a = std::max(tr, Cap(0)) + add_s[i];
       const Cap b = std::max(static_cast<Cap>(-tr), Cap(0)) + add_t[i];
       flow_ += static_cast<Flow>(std::min(a, b));
-      SetTerminal(p, a - b);
+      nodes_[static_cast<std::size_t>(p)].tr = a - b;
     }
   }
+  StartTrees();
   prev_ = graph;
   return Run();
 }
@@ -501,7 +565,7 @@ typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Run() {
   for (;;) {
     std::int32_t i = current;
     if (i >= 0) {
-      nd[i].next = -1;
+      nd[i].active = 0;
       if (nd[i].parent == kFree) i = -1;
     }
     if (i < 0) {
@@ -558,7 +622,7 @@ typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Run() {
       current = -1;
       continue;
     }
-    n.next = i;  // keep i marked active while it is being reprocessed
+    n.active = 1;  // keep i marked active while it is being reprocessed
     current = i;
     if (!n.sink) {
       Augment(i, i + off_[found], found);
