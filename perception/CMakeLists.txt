@@ -6,4 +6,6 @@ armeye_library(armeye_perception
        opencv_ximgproc Eigen3::Eigen Threads::Threads
   TEST_DEPS armeye_io)
 # The door fit's sums are vectorized by `omp simd` reductions (no OpenMP runtime is linked).
-set_source_files_properties(src/handle_steps.cpp PROPERTIES COMPILE_OPTIONS -fopenmp-simd)
+# Clang warns when it cannot honour one (it cannot under the sanitizers): not an error there.
+set_source_files_properties(src/handle_steps.cpp PROPERTIES COMPILE_OPTIONS
+  "-fopenmp-simd;$<$<CXX_COMPILER_ID:Clang>:-Wno-pass-failed>")
