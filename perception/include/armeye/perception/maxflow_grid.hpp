@@ -6,7 +6,8 @@
 // adopted with the timestamp/distance heuristic) specialised for that topology: no arc or node
 // pointers, a neighbour is an index offset on a grid padded by one pixel of zero capacity, the
 // residual capacities of one node's eight arcs share a 32-byte block, and node state is 16
-// bytes (float and int32 capacities). Written from the published algorithm (Boykov and Kolmogorov, PAMI 2004); no GPL code.
+// bytes (float and int32 capacities). Written from the published algorithm (Boykov and Kolmogorov,
+// PAMI 2004); no GPL code.
 //
 // Inputs: a GridGraph8 (terminal capacities per pixel, eight directed arc capacities per pixel).
 // Output: the max-flow value (= min-cut cost) and the minimal source side of a minimum cut (the
