@@ -427,7 +427,6 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
   // the growth below starts (it need not visit the region's inside again).
   std::vector<int>& frontier = frontier_;
   frontier.clear();
-  bool have_frontier = false;
   if (options.merge_adjacent_components) {
     std::vector<char> merged(stats.size(), 0);
     merged[static_cast<std::size_t>(largest)] = 1;
@@ -439,7 +438,6 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
           return true;
         },
         &frontier);
-    have_frontier = true;
     result.confidence.n_merged_components =
         static_cast<int>(std::count(merged.begin(), merged.end(), 1)) - 1;
   }
@@ -547,7 +545,7 @@ void HandleFinder::Find(const cv::Mat& points_base_m, const Eigen::Vector3d& cam
       return in_window(i);
     };
     int grown = 0;
-    if (have_frontier) {
+    if (options.merge_adjacent_components) {  // the merge above gathered the frontier
       const std::size_t from = queue.size();
       for (const int j : frontier)
         if (!hp[j] && grows(j)) {

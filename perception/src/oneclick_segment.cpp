@@ -321,12 +321,7 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
 cv::Mat OtherObjectsSeeds(const oneclick_detail::Window& w, const cv::Mat& object_seed,
                           const OneClickOptions& o, cv::Mat* own, cv::Mat* seed_out) {
   const cv::Size ws = w.rect.size();
-  cv::Mat valid(ws, CV_8U, cv::Scalar(0));
-  for (int y = 0; y < ws.height; ++y) {
-    const float* d = w.input.depth_m.ptr<float>(y);
-    std::uint8_t* m = valid.ptr<std::uint8_t>(y);
-    for (int x = 0; x < ws.width; ++x) m[x] = IsValidDepth(d[x]) ? 255 : 0;
-  }
+  const cv::Mat valid = segment_detail::ValidDepthMask(w.input.depth_m);
   SegmentParams p = o.ch3;
   p.max_seed_fraction =
       std::min(1.0, p.max_seed_fraction * static_cast<double>(w.image_size.area()) /
@@ -337,13 +332,15 @@ cv::Mat OtherObjectsSeeds(const oneclick_detail::Window& w, const cv::Mat& objec
   cv::Mat others(ws, CV_8U, cv::Scalar(0));
   if (own) *own = cv::Mat(ws, CV_8U, cv::Scalar(0));
   if (seeds.objects == 0) return others;
-  // Per seed: the object seed's pixels it holds.
-  std::vector<int> held(static_cast<std::size_t>(seeds.objects) + 1, 0);
+  // Per seed: its pixels, and the object seed's pixels it holds.
+  std::vector<int> held(static_cast<std::size_t>(seeds.objects) + 1, 0), size(held.size(), 0);
   for (int y = 0; y < ws.height; ++y) {
     const std::uint16_t* id = seeds.seeds.ptr<std::uint16_t>(y);
     const std::uint8_t* os = object_seed.ptr<std::uint8_t>(y);
     for (int x = 0; x < ws.width; ++x) {
-      if (os[x] && id[x] >= 1 && id[x] <= seeds.objects) ++held[id[x]];
+      if (id[x] < 1 || id[x] > seeds.objects) continue;
+      ++size[id[x]];
+      if (os[x]) ++held[id[x]];
     }
   }
   const double min_held = o.other_seed_min_share * cv::countNonZero(object_seed);
@@ -355,13 +352,6 @@ cv::Mat OtherObjectsSeeds(const oneclick_detail::Window& w, const cv::Mat& objec
   // is cut where it crosses into it.
   std::vector<char> cut(held.size(), 0);
   if (o.other_seed_max_size_ratio > 0 && seed_out) {
-    std::vector<int> size(held.size(), 0);
-    for (int y = 0; y < ws.height; ++y) {
-      const std::uint16_t* id = seeds.seeds.ptr<std::uint16_t>(y);
-      for (int x = 0; x < ws.width; ++x) {
-        if (id[x] >= 1 && id[x] <= seeds.objects) ++size[id[x]];
-      }
-    }
     std::size_t primary = 0;
     for (std::size_t k = 1; k < held.size(); ++k) {
       if (!primary || held[k] > held[primary]) primary = k;

@@ -12,6 +12,9 @@
 
 namespace armeye::segment_detail {
 
+/// CV_8U mask (255) of the pixels of a CV_32F depth image whose value IsValidDepth.
+cv::Mat ValidDepthMask(const cv::Mat& depth_m);
+
 /// A normalised histogram of 8-bit appearance vectors (1 or 3 channels), eq. 3.25.
 class AppearanceHistogram {
  public:

@@ -315,6 +315,16 @@ void ComputeTextureFeature(const cv::Mat& image, const SegmentParams& params,
   if (timings) timings->emplace_back("texture", Since(t0));
 }
 
+cv::Mat ValidDepthMask(const cv::Mat& depth_m) {
+  cv::Mat valid(depth_m.size(), CV_8U);
+  for (int y = 0; y < depth_m.rows; ++y) {
+    const float* d = depth_m.ptr<float>(y);
+    std::uint8_t* m = valid.ptr<std::uint8_t>(y);
+    for (int x = 0; x < depth_m.cols; ++x) m[x] = IsValidDepth(d[x]) ? 255 : 0;
+  }
+  return valid;
+}
+
 }  // namespace segment_detail
 
 ScenePreparation PrepareScene(const SegmentInput& in, const SegmentParams& params) {
@@ -322,13 +332,7 @@ ScenePreparation PrepareScene(const SegmentInput& in, const SegmentParams& param
   SceneFeatures& f = s.features;
   segment_detail::ComputeBaseFeatures(in, params, &f, &s.timings_s);
   auto t0 = Clock::now();
-  const cv::Size size = in.camera.size();
-  cv::Mat valid(size, CV_8U);
-  for (int y = 0; y < size.height; ++y) {
-    for (int x = 0; x < size.width; ++x) {
-      valid.at<std::uint8_t>(y, x) = IsValidDepth(in.depth_m.at<float>(y, x)) ? 255 : 0;
-    }
-  }
+  const cv::Mat valid = segment_detail::ValidDepthMask(in.depth_m);
   s.seeds = params.seed_method == SeedMethod::kPlane
                 ? DetectSeedsOnPlane(f.depth_smoothed_m, in.camera, f.depth_gradient, f.curvature,
                                      valid, params, in.confidence)
