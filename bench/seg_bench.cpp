@@ -176,6 +176,12 @@ void BM_MaxflowArmeyeReal(benchmark::State& state, std::size_t i) {
   for (auto _ : state) benchmark::DoNotOptimize(solver.Solve(g));
   state.counters["cut"] = g.CutCost(solver.SourceSide());
   state.counters["nodes"] = static_cast<double>(g.width * g.height);
+  state.counters["augmentations"] = static_cast<double>(solver.stats().augmentations);
+  state.counters["growth_steps"] = static_cast<double>(solver.stats().growth_steps);
+  state.counters["orphans"] = static_cast<double>(solver.stats().orphans);
+  state.counters["path_arcs"] = static_cast<double>(solver.stats().path_arcs);
+  state.counters["adopt_steps"] = static_cast<double>(solver.stats().adopt_steps);
+  state.counters["fixed"] = static_cast<double>(solver.stats().fixed);
 }
 
 void BM_MaxflowBkReal(benchmark::State& state, std::size_t i) {

@@ -156,6 +156,79 @@ std::int32_t GridMaxFlow<Cap>::NextActive() {
 }
 
 template <typename Cap>
+void GridMaxFlow<Cap>::AddTerminal(std::int32_t i, Cap source_add, Cap sink_add) {
+  // Terminal capacities a (source) and b (sink) are kept as tr = a - b with min(a, b) in the
+  // flow value.
+  Node& n = nodes_[static_cast<std::size_t>(i)];
+  const Cap a = std::max(n.tr, Cap(0)) + source_add;
+  const Cap b = std::max(static_cast<Cap>(-n.tr), Cap(0)) + sink_add;
+  flow_ += static_cast<Flow>(std::min(a, b));
+  n.tr = a - b;
+}
+
+template <typename Cap>
+void GridMaxFlow<Cap>::FixDominant(int w, int h) {
+  // Fixing a pixel only raises its neighbours' margins (a fixed source pixel i adds r_ij to
+  // j's terminal residual and removes r_ji from j's arcs out; j's sink margin -tr_j - in_j is
+  // unchanged), so the fixed set does not depend on the order. One raster pass; a pixel behind
+  // the pass whose neighbour gets fixed is checked again at once (those ahead are checked when
+  // the pass reaches them).
+  Cap* rc = rc_.data();
+  Node* nd = nodes_.data();
+  std::vector<std::int32_t>& stack = orphans_;  // empty here; Run clears it again
+  std::int32_t cursor = 0;
+  auto try_fix = [&](std::int32_t i) {
+    const Cap tr = nd[i].tr;
+    Cap* r = rc + static_cast<std::size_t>(i) * 8;
+    if (tr > Cap(0)) {
+      Cap out = 0;
+      for (int k = 0; k < 8; ++k) out += r[k];
+      if (!(tr > out)) return;
+      nd[i].fixed = 1;
+      ++stats_.fixed;
+      for (int k = 0; k < 8; ++k) {
+        const std::int32_t j = i + off_[k];
+        Cap& back = rc[static_cast<std::size_t>(j) * 8 + (7 - k)];
+        const Cap c = r[k];
+        if (c == Cap(0) && back == Cap(0)) continue;
+        r[k] = 0;
+        back = 0;
+        if (c > Cap(0)) AddTerminal(j, c, Cap(0));
+        if (j < cursor && !nd[j].fixed) stack.push_back(j);
+      }
+    } else if (tr < Cap(0)) {
+      Cap in = 0;
+      for (int k = 0; k < 8; ++k) in += rc[static_cast<std::size_t>(i + off_[k]) * 8 + (7 - k)];
+      if (!(-tr > in)) return;
+      nd[i].fixed = 1;
+      ++stats_.fixed;
+      for (int k = 0; k < 8; ++k) {
+        const std::int32_t j = i + off_[k];
+        Cap& c = rc[static_cast<std::size_t>(j) * 8 + (7 - k)];  // j -> i
+        if (c == Cap(0) && r[k] == Cap(0)) continue;
+        const Cap cj = c;
+        c = 0;
+        r[k] = 0;
+        if (cj > Cap(0)) AddTerminal(j, Cap(0), cj);
+        if (j < cursor && !nd[j].fixed) stack.push_back(j);
+      }
+    }
+  };
+  for (int y = 0; y < h; ++y) {
+    const std::int32_t row_p = (y + 1) * wp_ + 1;
+    for (std::int32_t p = row_p; p < row_p + w; ++p) {
+      cursor = p;
+      try_fix(p);
+      while (!stack.empty()) {
+        const std::int32_t j = stack.back();
+        stack.pop_back();
+        if (!nd[j].fixed) try_fix(j);
+      }
+    }
+  }
+}
+
+template <typename Cap>
 void GridMaxFlow<Cap>::Init(const GridGraph8<Cap>& g) {
   const int w = g.width;
   const int h = g.height;
@@ -227,7 +300,6 @@ void GridMaxFlow<Cap>::Init(const GridGraph8<Cap>& g) {
     g.IsValid(&e);
     throw std::invalid_argument(e);
   }
-  StartTrees();
 }
 
 template <typename Cap>
@@ -237,7 +309,13 @@ void GridMaxFlow<Cap>::StartTrees() {
   for (int y = 0; y < h; ++y) {
     const std::int32_t row_p = (y + 1) * wp_ + 1;
     for (std::int32_t p = row_p; p < row_p + w; ++p) {
-      SetTerminal(p, nodes_[static_cast<std::size_t>(p)].tr);
+      Node& nd = nodes_[static_cast<std::size_t>(p)];
+      if (nd.fixed) {
+        // A fixed pixel has no arcs left: a root that never grows, so it is not made active.
+        nd = Node{nd.tr, 0, 1, kTerminal, static_cast<std::uint8_t>(nd.tr < Cap(0)), 0, 0};
+      } else {
+        SetTerminal(p, nd.tr);
+      }
     }
   }
 }
@@ -283,14 +361,17 @@ void GridMaxFlow<Cap>::Augment(std::int32_t s_node, std::int32_t t_node, int k) 
     const std::int32_t j = i + off_[p];
     b = std::min(b, rc[j * 8 + (7 - p)]);
     i = j;
+    ++stats_.path_arcs;
   }
   b = std::min(b, nd[i].tr);
+  stats_.path_arcs += 3;
   i = t_node;
   for (;;) {
     const std::uint8_t p = nd[i].parent;
     if (p == kTerminal) break;
     b = std::min(b, rc[i * 8 + p]);
     i = i + off_[p];
+    ++stats_.path_arcs;
   }
   b = std::min(b, static_cast<Cap>(-nd[i].tr));
 
@@ -357,6 +438,7 @@ void GridMaxFlow<Cap>::AdoptSource(std::int32_t i) {
       }
       const std::uint8_t p = nd[x].parent;
       ++d;
+      ++stats_.adopt_steps;
       if (p == kTerminal) {
         nd[x].ts = time_;
         nd[x].dist = 1;
@@ -416,6 +498,7 @@ void GridMaxFlow<Cap>::AdoptSink(std::int32_t i) {
       }
       const std::uint8_t p = nd[x].parent;
       ++d;
+      ++stats_.adopt_steps;
       if (p == kTerminal) {
         nd[x].ts = time_;
         nd[x].dist = 1;
@@ -459,6 +542,8 @@ template <typename Cap>
 typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Solve(const GridGraph8<Cap>& graph) {
   has_prev_ = false;  // only Resolve keeps the capacities (a copy of the graph)
   Init(graph);
+  FixDominant(graph.width, graph.height);
+  StartTrees();
   return Run();
 }
 
@@ -467,6 +552,7 @@ typename GridMaxFlow<Cap>::Flow GridMaxFlow<Cap>::Resolve(const GridGraph8<Cap>&
   if (!has_prev_ || graph.width != prev_.width || graph.height != prev_.height) {
     has_prev_ = false;  // Init may throw half-way
     Init(graph);
+    StartTrees();
     prev_ = graph;
     has_prev_ = true;
     return Run();

@@ -82,6 +82,41 @@ TEST(GridMaxFlow, MatchesBruteForceOnEveryLabellingOfSmallRandomGrids) {
   }
 }
 
+TEST(GridMaxFlow, FixesDominantPixelsAndKeepsTheMinimalSourceSideOfEveryMinimumCut) {
+  // Integer grids where a third of the pixels are seeds (a terminal larger than all their arcs,
+  // as the segmentation's hard constraints): the solver decides them before the search, and
+  // its source side must still be the intersection of the source sides of all minimum cuts.
+  std::int64_t fixed = 0;
+  for (std::uint32_t seed = 1; seed <= 40; ++seed) {
+    const int w = 4, h = 3, n = w * h;
+    auto g = RandomGraph<std::int32_t>(w, h, seed, 0.3);
+    std::mt19937 rng(seed + 1000);
+    for (int i = 0; i < n; ++i) {
+      if (rng() % 3 != 0) continue;
+      auto& cap = rng() % 2 ? g.source_cap : g.sink_cap;
+      cap[static_cast<std::size_t>(i)] += 800 + static_cast<std::int32_t>(rng() % 200);
+    }
+    double best = 1e300;
+    std::vector<std::uint8_t> side(static_cast<std::size_t>(n)), minimal(side.size(), 1);
+    for (std::uint32_t m = 0; m < (1u << n); ++m) {
+      for (int i = 0; i < n; ++i) side[static_cast<std::size_t>(i)] = (m >> i) & 1u;
+      const double c = g.CutCost(side);
+      if (c < best) {
+        best = c;
+        minimal = side;
+      } else if (c == best) {
+        for (int i = 0; i < n; ++i)
+          minimal[static_cast<std::size_t>(i)] &= side[static_cast<std::size_t>(i)];
+      }
+    }
+    GridMaxFlow<std::int32_t> s;
+    EXPECT_EQ(static_cast<double>(s.Solve(g)), best) << "seed " << seed;
+    EXPECT_EQ(s.SourceSide(), minimal) << "seed " << seed;
+    fixed += s.stats().fixed;
+  }
+  EXPECT_GT(fixed, 40);
+}
+
 TEST(GridMaxFlow, FlowEqualsTheCostOfTheReturnedCutOnLargeRandomGrids) {
   for (std::uint32_t seed = 100; seed < 105; ++seed) {
     const auto g = RandomGraph<double>(97, 61, seed, 0.2);

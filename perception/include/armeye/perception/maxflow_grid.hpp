@@ -64,6 +64,9 @@ struct GridMaxFlowStats {
   std::int64_t augmentations = 0;
   std::int64_t growth_steps = 0;  ///< active nodes processed
   std::int64_t orphans = 0;       ///< orphan adoptions attempted
+  std::int64_t path_arcs = 0;     ///< arcs of all augmenting paths (terminal arcs included)
+  std::int64_t adopt_steps = 0;   ///< tree nodes visited by the adoptions' root walks
+  std::int64_t fixed = 0;         ///< pixels decided before the search (dominant terminals)
 };
 
 /// Solver object; keeps its buffers between solves so repeated cuts of the same size do not
@@ -93,18 +96,30 @@ class GridMaxFlow {
 
  private:
   struct Node {
-    Cap tr;               // terminal residual: > 0 to the source, < 0 to the sink
-    std::int32_t ts;      // timestamp of the distance estimate
-    std::int32_t dist;    // distance to the terminal along tree parents
-    std::uint8_t parent;  // 0..7 direction to parent, kTerminal, kOrphan or kFree
-    std::uint8_t sink;    // 1 in the sink tree
-    std::uint8_t active;  // 1 while in the active queue (or being processed)
+    Cap tr;                  // terminal residual: > 0 to the source, < 0 to the sink
+    std::int32_t ts;         // timestamp of the distance estimate
+    std::int32_t dist;       // distance to the terminal along tree parents
+    std::uint8_t parent;     // 0..7 direction to parent, kTerminal, kOrphan or kFree
+    std::uint8_t sink;       // 1 in the sink tree
+    std::uint8_t active;     // 1 while in the active queue (or being processed)
+    std::uint8_t fixed = 0;  // FixDominant: decided before the search (Solve only)
   };
   static constexpr std::uint8_t kTerminal = 8;
   static constexpr std::uint8_t kOrphan = 9;
   static constexpr std::uint8_t kFree = 10;
 
   void Init(const GridGraph8<Cap>& graph);
+  // Fixes the pixels whose terminal residual exceeds the total residual of their arcs toward
+  // the other terminal (a source pixel's arcs out, a sink pixel's arcs in): such a pixel is on
+  // that terminal's side in every minimum cut, so its arcs are folded into the neighbours'
+  // terminal residuals (an arc i -> j of a fixed source pixel i is paid exactly when j is on
+  // the sink side, like a source arc of j; the arcs j -> i are never paid) and removed. The
+  // cut function is unchanged up to the flow value, so the max-flow value and the minimal
+  // source side are those of the original graph; neighbours are checked again as their
+  // residuals grow (a seed fixes its whole interior and what it dominates). Not a flow
+  // operation: Solve only (Resolve needs the residual graph of a flow).
+  void FixDominant(int w, int h);
+  void AddTerminal(std::int32_t i, Cap source_add, Cap sink_add);
   // Saturates the paths source -> i -> j -> sink of one arc (node i with terminal residual > 0,
   // neighbour j with terminal residual < 0) in one sweep before the search: a valid
   // augmentation of a feasible flow, so the max-flow value and minimal cut are unchanged;
