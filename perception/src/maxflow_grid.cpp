@@ -156,76 +156,115 @@ std::int32_t GridMaxFlow<Cap>::NextActive() {
 }
 
 template <typename Cap>
-void GridMaxFlow<Cap>::AddTerminal(std::int32_t i, Cap source_add, Cap sink_add) {
-  // Terminal capacities a (source) and b (sink) are kept as tr = a - b with min(a, b) in the
-  // flow value.
-  Node& n = nodes_[static_cast<std::size_t>(i)];
-  const Cap a = std::max(n.tr, Cap(0)) + source_add;
-  const Cap b = std::max(static_cast<Cap>(-n.tr), Cap(0)) + sink_add;
-  flow_ += static_cast<Flow>(std::min(a, b));
-  n.tr = a - b;
-}
-
-template <typename Cap>
 void GridMaxFlow<Cap>::FixDominant(int w, int h) {
-  // Fixing a pixel only raises its neighbours' margins (a fixed source pixel i adds r_ij to
-  // j's terminal residual and removes r_ji from j's arcs out; j's sink margin -tr_j - in_j is
-  // unchanged), so the fixed set does not depend on the order. One raster pass; a pixel behind
-  // the pass whose neighbour gets fixed is checked again at once (those ahead are checked when
-  // the pass reaches them).
+  // A pixel i is fixed to the source when its source margin tr_i - out_i > 0 (out_i: its arcs
+  // out), to the sink when its sink margin -tr_i - in_i > 0. Folding a fixed neighbour's arcs
+  // (below) raises a pixel's margin on the neighbour's side by r_ij + r_ji and leaves the other
+  // margin unchanged, so the fixed set is the closure of that rule and does not depend on the
+  // order: it is found on the margins alone (one raster pass; a pixel behind the pass whose
+  // margin turns positive is fixed at once, those ahead when the pass reaches them). Then
+  // the arcs between fixed and free pixels are folded into the free pixels' terminals, and an
+  // arc from a source-fixed to a sink-fixed pixel (paid in every cut) into the flow value.
   Cap* rc = rc_.data();
   Node* nd = nodes_.data();
+  std::vector<Cap>& m_src = scratch_s_;
+  std::vector<Cap>& m_snk = scratch_t_;
+  m_src.resize(nodes_.size());
+  m_snk.resize(nodes_.size());
+  for (int y = 0; y < h; ++y) {
+    const std::int32_t row_p = (y + 1) * wp_ + 1;
+    for (std::int32_t p = row_p; p < row_p + w; ++p) {
+      const Cap* r = rc + static_cast<std::size_t>(p) * 8;
+      Cap out = 0, in = 0;
+      for (int k = 0; k < 8; ++k) {
+        out += r[k];
+        in += rc[static_cast<std::size_t>(p + off_[k]) * 8 + (7 - k)];
+      }
+      const Cap tr = nd[p].tr;
+      m_src[static_cast<std::size_t>(p)] = tr - out;
+      m_snk[static_cast<std::size_t>(p)] = -tr - in;
+    }
+  }
   std::vector<std::int32_t>& stack = orphans_;  // empty here; Run clears it again
   std::int32_t cursor = 0;
-  auto try_fix = [&](std::int32_t i) {
+  Flow flow = 0;
+  // fixed: 1 to the source, 2 to the sink.
+  auto fix = [&](std::int32_t i, std::uint8_t side) {
+    // i pays its own terminal toward the other side in every cut: tr = a - b keeps min(a, b)
+    // in the flow already, the rest is added (its tr then only names its side).
     const Cap tr = nd[i].tr;
-    Cap* r = rc + static_cast<std::size_t>(i) * 8;
-    if (tr > Cap(0)) {
-      Cap out = 0;
-      for (int k = 0; k < 8; ++k) out += r[k];
-      if (!(tr > out)) return;
-      nd[i].fixed = 1;
-      ++stats_.fixed;
-      for (int k = 0; k < 8; ++k) {
-        const std::int32_t j = i + off_[k];
-        Cap& back = rc[static_cast<std::size_t>(j) * 8 + (7 - k)];
-        const Cap c = r[k];
-        if (c == Cap(0) && back == Cap(0)) continue;
-        r[k] = 0;
-        back = 0;
-        if (c > Cap(0)) AddTerminal(j, c, Cap(0));
-        if (j < cursor && !nd[j].fixed) stack.push_back(j);
+    flow += static_cast<Flow>(side == 1 ? std::max(static_cast<Cap>(-tr), Cap(0))
+                                        : std::max(tr, Cap(0)));
+    nd[i].tr = side == 1 ? Cap(1) : Cap(-1);
+    nd[i].fixed = side;
+    std::vector<Cap>& m = side == 1 ? m_src : m_snk;
+    const Cap* r = rc + static_cast<std::size_t>(i) * 8;
+    for (int k = 0; k < 8; ++k) {
+      const std::int32_t j = i + off_[k];
+      const Cap c_out = r[k], c_in = rc[static_cast<std::size_t>(j) * 8 + (7 - k)];
+      const std::uint8_t fj = nd[j].fixed;
+      if (fj != 0) {
+        if (fj != side) flow += static_cast<Flow>(side == 1 ? c_out : c_in);
+        continue;
       }
-    } else if (tr < Cap(0)) {
-      Cap in = 0;
-      for (int k = 0; k < 8; ++k) in += rc[static_cast<std::size_t>(i + off_[k]) * 8 + (7 - k)];
-      if (!(-tr > in)) return;
-      nd[i].fixed = 1;
-      ++stats_.fixed;
-      for (int k = 0; k < 8; ++k) {
-        const std::int32_t j = i + off_[k];
-        Cap& c = rc[static_cast<std::size_t>(j) * 8 + (7 - k)];  // j -> i
-        if (c == Cap(0) && r[k] == Cap(0)) continue;
-        const Cap cj = c;
-        c = 0;
-        r[k] = 0;
-        if (cj > Cap(0)) AddTerminal(j, Cap(0), cj);
-        if (j < cursor && !nd[j].fixed) stack.push_back(j);
-      }
+      Cap& mj = m[static_cast<std::size_t>(j)];
+      const bool was = mj > Cap(0);
+      mj += c_out + c_in;
+      if (!was && mj > Cap(0) && j < cursor) stack.push_back(j);
     }
   };
   for (int y = 0; y < h; ++y) {
     const std::int32_t row_p = (y + 1) * wp_ + 1;
     for (std::int32_t p = row_p; p < row_p + w; ++p) {
       cursor = p;
-      try_fix(p);
+      if (m_src[static_cast<std::size_t>(p)] > Cap(0)) {
+        fix(p, 1);
+      } else if (m_snk[static_cast<std::size_t>(p)] > Cap(0)) {
+        fix(p, 2);
+      } else {
+        continue;
+      }
       while (!stack.empty()) {
         const std::int32_t j = stack.back();
         stack.pop_back();
-        if (!nd[j].fixed) try_fix(j);
+        if (nd[j].fixed) continue;
+        if (m_src[static_cast<std::size_t>(j)] > Cap(0)) {
+          fix(j, 1);
+        } else if (m_snk[static_cast<std::size_t>(j)] > Cap(0)) {
+          fix(j, 2);
+        }
       }
     }
   }
+  // Fold: a free pixel j with a source-fixed neighbour i gains the source capacity r_ij (the
+  // arc is paid exactly when j is on the sink side), with a sink-fixed one the sink capacity
+  // r_ji; both arcs between them are removed. Terminal capacities a (source) and b (sink) are
+  // kept as tr = a - b with min(a, b) in the flow value.
+  for (int y = 0; y < h; ++y) {
+    const std::int32_t row_p = (y + 1) * wp_ + 1;
+    for (std::int32_t j = row_p; j < row_p + w; ++j) {
+      if (nd[j].fixed) continue;
+      Cap* r = rc + static_cast<std::size_t>(j) * 8;
+      Cap tj = nd[j].tr;
+      for (int k = 0; k < 8; ++k) {
+        const std::int32_t i = j + off_[k];
+        const std::uint8_t fi = nd[i].fixed;
+        if (fi == 0) continue;
+        Cap& to_j = rc[static_cast<std::size_t>(i) * 8 + (7 - k)];
+        if (fi == 1) {
+          flow += static_cast<Flow>(std::min(to_j, std::max(static_cast<Cap>(-tj), Cap(0))));
+          tj += to_j;
+        } else {
+          flow += static_cast<Flow>(std::min(r[k], std::max(tj, Cap(0))));
+          tj -= r[k];
+        }
+        to_j = 0;
+        r[k] = 0;
+      }
+      nd[j].tr = tj;
+    }
+  }
+  flow_ += flow;
 }
 
 template <typename Cap>
@@ -311,7 +350,8 @@ void GridMaxFlow<Cap>::StartTrees() {
     for (std::int32_t p = row_p; p < row_p + w; ++p) {
       Node& nd = nodes_[static_cast<std::size_t>(p)];
       if (nd.fixed) {
-        // A fixed pixel has no arcs left: a root that never grows, so it is not made active.
+        ++stats_.fixed;
+        // Its arcs to free pixels were folded away: a root that never grows, not made active.
         nd = Node{nd.tr, 0, 1, kTerminal, static_cast<std::uint8_t>(nd.tr < Cap(0)), 0, 0};
       } else {
         SetTerminal(p, nd.tr);
@@ -328,7 +368,7 @@ void GridMaxFlow<Cap>::PushDirect(int w, int h) {
     const std::int32_t row_p = (y + 1) * wp_ + 1;
     for (std::int32_t p = row_p; p < row_p + w; ++p) {
       Cap tp = nd[p].tr;
-      if (!(tp > Cap(0))) continue;
+      if (!(tp > Cap(0)) || nd[p].fixed) continue;  // a fixed pixel has no arcs left
       Cap* r = rc + static_cast<std::size_t>(p) * 8;
       for (int k = 0; k < 8; ++k) {
         const std::int32_t q = p + off_[k];

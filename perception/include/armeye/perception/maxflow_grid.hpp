@@ -119,7 +119,6 @@ class GridMaxFlow {
   // residuals grow (a seed fixes its whole interior and what it dominates). Not a flow
   // operation: Solve only (Resolve needs the residual graph of a flow).
   void FixDominant(int w, int h);
-  void AddTerminal(std::int32_t i, Cap source_add, Cap sink_add);
   // Saturates the paths source -> i -> j -> sink of one arc (node i with terminal residual > 0,
   // neighbour j with terminal residual < 0) in one sweep before the search: a valid
   // augmentation of a feasible flow, so the max-flow value and minimal cut are unchanged;
