@@ -161,82 +161,125 @@ void GridMaxFlow<Cap>::FixDominant(int w, int h) {
   // out), to the sink when its sink margin -tr_i - in_i > 0. Folding a fixed neighbour's arcs
   // (below) raises a pixel's margin on the neighbour's side by r_ij + r_ji and leaves the other
   // margin unchanged, so the fixed set is the closure of that rule and does not depend on the
-  // order: it is found on the margins alone (one raster pass; a pixel behind the pass whose
-  // margin turns positive is fixed at once, those ahead when the pass reaches them). Then
-  // the arcs between fixed and free pixels are folded into the free pixels' terminals, and an
-  // arc from a source-fixed to a sink-fixed pixel (paid in every cut) into the flow value.
+  // order; it is found on the margins alone, before anything is folded:
+  // 1. one raster pass fixes the pixels dominant on their own (Node::fixed 1 / 2; most of a
+  //    segmentation graph: its seeds and strong unaries) and counts the arcs between two of
+  //    them on opposite sides (paid in every cut) into the flow value;
+  // 2. a second pass visits the free pixels only: each adds what its fixed neighbours of step 1
+  //    give its margins and may be fixed (Node::fixed 3 / 4); a pixel fixed here gives to its
+  //    free neighbours at once, and one behind the pass whose margin turns positive is fixed
+  //    then (those ahead are checked when the pass reaches them);
+  // 3. the arcs between fixed and free pixels are folded into the free pixels' terminals.
   Cap* rc = rc_.data();
   Node* nd = nodes_.data();
   std::vector<Cap>& m_src = scratch_s_;
   std::vector<Cap>& m_snk = scratch_t_;
   m_src.resize(nodes_.size());
   m_snk.resize(nodes_.size());
-  for (int y = 0; y < h; ++y) {
-    const std::int32_t row_p = (y + 1) * wp_ + 1;
-    for (std::int32_t p = row_p; p < row_p + w; ++p) {
-      const Cap* r = rc + static_cast<std::size_t>(p) * 8;
-      Cap out = 0, in = 0;
-      for (int k = 0; k < 8; ++k) {
-        out += r[k];
-        in += rc[static_cast<std::size_t>(p + off_[k]) * 8 + (7 - k)];
-      }
-      const Cap tr = nd[p].tr;
-      m_src[static_cast<std::size_t>(p)] = tr - out;
-      m_snk[static_cast<std::size_t>(p)] = -tr - in;
-    }
-  }
-  std::vector<std::int32_t>& stack = orphans_;  // empty here; Run clears it again
-  std::int32_t cursor = 0;
   Flow flow = 0;
-  // fixed: 1 to the source, 2 to the sink.
-  auto fix = [&](std::int32_t i, std::uint8_t side) {
-    // i pays its own terminal toward the other side in every cut: tr = a - b keeps min(a, b)
-    // in the flow already, the rest is added (its tr then only names its side).
+  // i pays its own terminal toward the other side in every cut: tr = a - b keeps min(a, b) in
+  // the flow already, the rest is added (its tr then only names its side).
+  auto settle = [&](std::int32_t i, int side) {
     const Cap tr = nd[i].tr;
     flow += static_cast<Flow>(side == 1 ? std::max(static_cast<Cap>(-tr), Cap(0))
                                         : std::max(tr, Cap(0)));
     nd[i].tr = side == 1 ? Cap(1) : Cap(-1);
-    nd[i].fixed = side;
-    std::vector<Cap>& m = side == 1 ? m_src : m_snk;
-    const Cap* r = rc + static_cast<std::size_t>(i) * 8;
-    for (int k = 0; k < 8; ++k) {
-      const std::int32_t j = i + off_[k];
-      const Cap c_out = r[k], c_in = rc[static_cast<std::size_t>(j) * 8 + (7 - k)];
-      const std::uint8_t fj = nd[j].fixed;
-      if (fj != 0) {
-        if (fj != side) flow += static_cast<Flow>(side == 1 ? c_out : c_in);
+  };
+  // The arc between fixed i (side) and fixed j on the other side, paid in every cut.
+  auto opposite_arc = [&](std::int32_t i, int k, int side) {
+    const std::int32_t j = i + off_[k];
+    return side == 1 ? rc[static_cast<std::size_t>(i) * 8 + k]
+                     : rc[static_cast<std::size_t>(j) * 8 + (7 - k)];
+  };
+  auto side_of = [](std::uint8_t f) { return ((f - 1) & 1) + 1; };
+  for (int y = 0; y < h; ++y) {
+    const std::int32_t row_p = (y + 1) * wp_ + 1;
+    for (std::int32_t p = row_p; p < row_p + w; ++p) {
+      const Cap* r = rc + static_cast<std::size_t>(p) * 8;
+      const Cap out = ((r[0] + r[4]) + (r[1] + r[5])) + ((r[2] + r[6]) + (r[3] + r[7]));
+      Cap in = 0;
+      for (int k = 0; k < 8; ++k) in += rc[static_cast<std::size_t>(p + off_[k]) * 8 + (7 - k)];
+      const Cap tr = nd[p].tr;
+      const Cap ms = tr - out, mt = -tr - in;
+      int side = 0;
+      if (ms > Cap(0)) {
+        side = 1;
+      } else if (mt > Cap(0)) {
+        side = 2;
+      } else {
+        m_src[static_cast<std::size_t>(p)] = ms;
+        m_snk[static_cast<std::size_t>(p)] = mt;
         continue;
       }
-      Cap& mj = m[static_cast<std::size_t>(j)];
+      settle(p, side);
+      nd[p].fixed = static_cast<std::uint8_t>(side);
+      for (int k = 0; k < 4; ++k) {  // the neighbours behind: each pair once
+        if (nd[p + off_[k]].fixed == 3 - side) flow += static_cast<Flow>(opposite_arc(p, k, side));
+      }
+    }
+  }
+  std::vector<std::int32_t>& stack = orphans_;  // empty here; Run clears it again
+  std::int32_t cursor = 0;
+  auto fix_late = [&](std::int32_t i, int side) {
+    settle(i, side);
+    nd[i].fixed = static_cast<std::uint8_t>(side + 2);
+    Cap* m = side == 1 ? m_src.data() : m_snk.data();
+    for (int k = 0; k < 8; ++k) {
+      const std::int32_t j = i + off_[k];
+      const std::uint8_t fj = nd[j].fixed;
+      if (fj != 0) {
+        if (side_of(fj) != side) flow += static_cast<Flow>(opposite_arc(i, k, side));
+        continue;
+      }
+      if (j >= cursor) {
+        // Not visited yet: what i gives is added now, the rest at the visit.
+        m[j] +=
+            rc[static_cast<std::size_t>(i) * 8 + k] + rc[static_cast<std::size_t>(j) * 8 + (7 - k)];
+        continue;
+      }
+      Cap& mj = m[j];
       const bool was = mj > Cap(0);
-      mj += c_out + c_in;
-      if (!was && mj > Cap(0) && j < cursor) stack.push_back(j);
+      mj += rc[static_cast<std::size_t>(i) * 8 + k] + rc[static_cast<std::size_t>(j) * 8 + (7 - k)];
+      if (!was && mj > Cap(0)) stack.push_back(j);
+    }
+  };
+  auto check = [&](std::int32_t j) {
+    if (m_src[static_cast<std::size_t>(j)] > Cap(0)) {
+      fix_late(j, 1);
+    } else if (m_snk[static_cast<std::size_t>(j)] > Cap(0)) {
+      fix_late(j, 2);
     }
   };
   for (int y = 0; y < h; ++y) {
     const std::int32_t row_p = (y + 1) * wp_ + 1;
     for (std::int32_t p = row_p; p < row_p + w; ++p) {
+      if (nd[p].fixed) continue;
       cursor = p;
-      if (m_src[static_cast<std::size_t>(p)] > Cap(0)) {
-        fix(p, 1);
-      } else if (m_snk[static_cast<std::size_t>(p)] > Cap(0)) {
-        fix(p, 2);
-      } else {
-        continue;
+      Cap gs = 0, gt = 0;
+      for (int k = 0; k < 8; ++k) {
+        const std::int32_t j = p + off_[k];
+        const std::uint8_t fj = nd[j].fixed;
+        if (fj == 0 || fj > 2) continue;
+        const Cap c =
+            rc[static_cast<std::size_t>(p) * 8 + k] + rc[static_cast<std::size_t>(j) * 8 + (7 - k)];
+        if (fj == 1) {
+          gs += c;
+        } else {
+          gt += c;
+        }
       }
+      m_src[static_cast<std::size_t>(p)] += gs;
+      m_snk[static_cast<std::size_t>(p)] += gt;
+      cursor = p + 1;  // p itself is visited now
+      check(p);
       while (!stack.empty()) {
         const std::int32_t j = stack.back();
         stack.pop_back();
-        if (nd[j].fixed) continue;
-        if (m_src[static_cast<std::size_t>(j)] > Cap(0)) {
-          fix(j, 1);
-        } else if (m_snk[static_cast<std::size_t>(j)] > Cap(0)) {
-          fix(j, 2);
-        }
+        if (!nd[j].fixed) check(j);
       }
     }
   }
-  // Fold: a free pixel j with a source-fixed neighbour i gains the source capacity r_ij (the
+  // 3. Fold: a free pixel j with a source-fixed neighbour i gains the source capacity r_ij (the
   // arc is paid exactly when j is on the sink side), with a sink-fixed one the sink capacity
   // r_ji; both arcs between them are removed. Terminal capacities a (source) and b (sink) are
   // kept as tr = a - b with min(a, b) in the flow value.
@@ -251,7 +294,7 @@ void GridMaxFlow<Cap>::FixDominant(int w, int h) {
         const std::uint8_t fi = nd[i].fixed;
         if (fi == 0) continue;
         Cap& to_j = rc[static_cast<std::size_t>(i) * 8 + (7 - k)];
-        if (fi == 1) {
+        if (side_of(fi) == 1) {
           flow += static_cast<Flow>(std::min(to_j, std::max(static_cast<Cap>(-tj), Cap(0))));
           tj += to_j;
         } else {
