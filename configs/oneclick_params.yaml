@@ -54,6 +54,11 @@ support_lo_ransac: 1
 # support (a raised platform; only its band is hard background; 0 = off)
 support_near_min_share: 0.35
 support_seed_clip_share: 0.5
+# a flat object: the band is min(support_inlier_m, clip share x the seed's height) when at least
+# this (0 = off: the band is support_inlier_m); inside the object seed's sphere the band is hard
+# background farther than support_seed_gap_m from the clipped seed (0 = off)
+support_min_band_m: 0.001
+support_seed_gap_m: 0.006
 ellipsoid_support_feet: 0
 # pairwise (eq. 4.4): factor on the weight of concave-junction edges (1 = the thesis)
 concave_weight_scale: 0.6

@@ -46,6 +46,15 @@ Plane FitPlaneRansac(const std::vector<Eigen::Vector3d>& pts, double thr, std::u
                      const std::function<bool(const Plane&)>& accept = {},
                      bool refine_each = false);
 
+/// The supporting plane inside the object seed's sphere (OneClickOptions::support_seed_gap_m):
+/// CV_8U window mask (255) of the points of w.object_seed lower than band_m above `plane` and
+/// farther than gap_m (in the image, at the seed point's depth) from `kept_seed`, the seed after
+/// the support clip. The sphere round the top of an object lower than its radius (a pen lying on
+/// the table) holds a disk of the support that the clip leaves free; the object's own low rim (a
+/// rock half in the sand) lies next to its clipped seed and stays free.
+cv::Mat SeedSphereSupport(const Window& w, const cv::Mat& kept_seed, const Plane& plane,
+                          double band_m, double gap_m);
+
 /// Keeps the 8-connected components of `mask` (CV_8U) that contain a pixel of `anchor`.
 cv::Mat KeepAnchoredComponents(const cv::Mat& mask, const cv::Mat& anchor);
 

@@ -208,19 +208,40 @@ struct Ch4Scene {
   oneclick_detail::Plane support;  // the supporting plane (valid = false: none), camera frame
 };
 
+// The supporting plane's band for a seed point `seed_h_m` above it: support_inlier_m, or with
+// support_min_band_m > 0 and support_seed_clip_share > 0 (a flat object: a card 2 mm high lies
+// inside the 4 mm band) the smaller min(support_inlier_m, support_seed_clip_share x seed_h_m),
+// the height below which the object seed is clipped too.
+bool PerClickBand(const OneClickOptions& o) {
+  return o.support_min_band_m > 0 && o.support_seed_clip_share > 0;
+}
+double SupportBand(double seed_h_m, const OneClickOptions& o) {
+  if (!PerClickBand(o)) return o.support_inlier_m;
+  return std::min(o.support_inlier_m, o.support_seed_clip_share * std::abs(seed_h_m));
+}
+
+// A plane may be the support only if the seed lies above its band (the clicked face is never the
+// support): more than support_inlier_m above it, or with the per-click band (SupportBand) high
+// enough for a band of at least support_min_band_m.
+bool SeedHeightAccepted(double seed_h_m, const OneClickOptions& o) {
+  if (!PerClickBand(o)) return seed_h_m > o.support_inlier_m;
+  return SupportBand(seed_h_m, o) >= o.support_min_band_m && seed_h_m > SupportBand(seed_h_m, o);
+}
+
 // The supporting plane (beyond the thesis; the dominant-plane label of Bjorkman and Kragic 2010):
-// CV_8U window mask (255) of the points within support_inlier_m of the plane or below it, inside
-// the outer sphere and outside the object seed; empty when support_inlier_m = 0 or no plane was
-// accepted. The plane: RANSAC (locally optimised with support_lo_ransac) on the smoothed points
+// CV_8U window mask (255) of the points within the click's band (SupportBand: support_inlier_m,
+// or less under a flat object) of the plane or below it, inside the outer sphere and outside the
+// object seed (*band_out, may be null, gets the band); empty when support_inlier_m = 0 or no plane
+// was accepted. The plane: RANSAC (locally optimised with support_lo_ransac) on the smoothed points
 // inside the outer sphere outside the object seed; accepted only if its normal is within
-// support_max_tilt_deg of the base frame's +z, the seed point lies more than support_inlier_m
-// above it (so the clicked face never is the support) and at least support_min_ring_share of the
-// background ring's points lie within support_fit_m of it. When none passes and
+// support_max_tilt_deg of the base frame's +z, the seed point lies above its band
+// (SeedHeightAccepted: the clicked face is never the support) and at least support_min_ring_share
+// of the background ring's points lie within support_fit_m of it. When none passes and
 // support_near_min_share > 0: the plane holding that share of the points inside the inner sphere
-// (same tilt and seed tests), and the mask is only its band (within support_inlier_m on either
-// side). *plane_out (may be null) gets it, oriented with the seed on the positive side.
+// (same tilt and seed tests), and the mask is only its band (on either side). *plane_out (may be
+// null) gets it, oriented with the seed on the positive side.
 cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
-                    oneclick_detail::Plane* plane_out) {
+                    oneclick_detail::Plane* plane_out, double* band_out) {
   if (!(o.support_inlier_m > 0)) return cv::Mat();
   const cv::Size ws = w.rect.size();
   // Candidates: the smoothed points inside the outer sphere outside the object seed; the ring's
@@ -251,14 +272,15 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
       w.input.T_base_camera.linear().transpose() * Eigen::Vector3d::UnitZ();
   const double cos_tilt = std::cos(o.support_max_tilt_deg * M_PI / 180.0);
   const Eigen::Vector3d seed = w.seed_camera_m;
-  const double band = o.support_inlier_m;
   // The fit's inlier threshold is tighter than the band, so no plane between the support and a
   // flat object's top holds both in its inliers.
-  const double fit = std::min(band, o.support_fit_m);
+  const double fit = std::min(o.support_inlier_m, o.support_fit_m);
   auto accept = [&](const oneclick_detail::Plane& h) {
     const double hs = h.n.dot(seed) + h.d;  // the seed's signed height
     const double sign = hs >= 0 ? 1.0 : -1.0;
-    if (!(std::abs(hs) > band && sign * h.n.dot(up_camera) >= cos_tilt)) return false;
+    if (!(SeedHeightAccepted(std::abs(hs), o) && sign * h.n.dot(up_camera) >= cos_tilt)) {
+      return false;
+    }
     // The support reaches beyond the object: a plane holding too little of the ring is one of
     // the object's faces (or a plane through it), not what it stands on.
     std::size_t in_ring = 0;
@@ -276,7 +298,9 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
     auto accept_near = [&](const oneclick_detail::Plane& h) {
       const double hs = h.n.dot(seed) + h.d;
       const double sign = hs >= 0 ? 1.0 : -1.0;
-      if (!(std::abs(hs) > band && sign * h.n.dot(up_camera) >= cos_tilt)) return false;
+      if (!(SeedHeightAccepted(std::abs(hs), o) && sign * h.n.dot(up_camera) >= cos_tilt)) {
+        return false;
+      }
       std::size_t in_near = 0;
       for (const Eigen::Vector3d& p : near_pts) in_near += std::abs(h.n.dot(p) + h.d) < fit;
       return static_cast<double>(in_near) >=
@@ -292,6 +316,8 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
     plane.d = -plane.d;
   }
   if (plane_out) *plane_out = plane;
+  const double band = SupportBand(plane.n.dot(seed) + plane.d, o);
+  if (band_out) *band_out = band;
   cv::Mat support(ws, CV_8U, cv::Scalar(0));
   for (int y = 0; y < ws.height; ++y) {
     const cv::Vec3f* p = w.points_camera.ptr<cv::Vec3f>(y);
@@ -865,7 +891,8 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   Ch4Scene s;
   s.w = &w;
   oneclick_detail::Plane support_plane;
-  cv::Mat support = SupportMask(w, o, &support_plane);
+  double band_m = o.support_inlier_m;
+  cv::Mat support = SupportMask(w, o, &support_plane, &band_m);
   // support_seed_clip_share > 0: the object seed without its points less than
   // min(support_inlier_m, share x the seed's height) above the support (the sphere around the top
   // of an object lower than object_seed_radius_m holds a disk of the table, which the first
@@ -874,7 +901,7 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
   cv::Mat object_seed = w.object_seed;
   if (!support.empty() && o.support_seed_clip_share > 0) {
     const double seed_h = support_plane.n.dot(w.seed_camera_m) + support_plane.d;
-    const double clip_m = std::min(o.support_inlier_m, o.support_seed_clip_share * seed_h);
+    const double clip_m = std::min(band_m, o.support_seed_clip_share * seed_h);
     cv::Mat high(support.size(), CV_8U, cv::Scalar(0));
     for (int y = 0; y < high.rows; ++y) {
       const cv::Vec3f* p = w.points_camera.ptr<cv::Vec3f>(y);
@@ -890,6 +917,11 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     const cv::Mat kept = oneclick_detail::KeepAnchoredComponents(w.object_seed & high, anchor);
     if (cv::countNonZero(kept) > 0) object_seed = kept;
   }
+  if (!support.empty() && o.support_seed_gap_m > 0) {
+    support |= oneclick_detail::SeedSphereSupport(w, object_seed, support_plane, band_m,
+                                                  o.support_seed_gap_m);
+  }
+  if (!support.empty()) support.setTo(0, object_seed);  // the kept seed is never hard background
   cv::Mat never = NeverObject(w, support);
   if (o.support_inlier_m > 0) {
     r.timings_s.emplace_back("support_plane", Since(t0));
@@ -1112,6 +1144,27 @@ OneClickResult RunCh3(const SegmentInput& in, const oneclick_detail::Window& w,
 
 namespace oneclick_detail {
 
+// OneClickOptions::support_seed_gap_m (contract in oneclick_internal.hpp).
+cv::Mat SeedSphereSupport(const Window& w, const cv::Mat& kept_seed, const Plane& plane,
+                          double band_m, double gap_m) {
+  const double gap_px = gap_m * w.input.camera.fx / w.seed_camera_m.z();
+  cv::Mat dist;
+  cv::distanceTransform(kept_seed == 0, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  cv::Mat out(kept_seed.size(), CV_8U, cv::Scalar(0));
+  for (int y = 0; y < out.rows; ++y) {
+    const cv::Vec3f* p = w.points_camera.ptr<cv::Vec3f>(y);
+    const std::uint8_t* sphere = w.object_seed.ptr<std::uint8_t>(y);
+    const float* d = dist.ptr<float>(y);
+    std::uint8_t* m = out.ptr<std::uint8_t>(y);
+    for (int x = 0; x < out.cols; ++x) {
+      if (!sphere[x] || !(d[x] > gap_px) || !std::isfinite(p[x][2])) continue;
+      const double h = plane.n.dot(Eigen::Vector3d(p[x][0], p[x][1], p[x][2])) + plane.d;
+      if (h < band_m) m[x] = 255;
+    }
+  }
+  return out;
+}
+
 cv::Mat KeepAnchoredComponents(const cv::Mat& mask, const cv::Mat& anchor) {
   cv::Mat cc;
   const int n = cv::connectedComponents(mask, cc, 8, CV_32S);
@@ -1224,6 +1277,10 @@ bool OneClickOptions::IsValid(std::string* error) const {
         "support_lo_ransac must be 0 or 1, support_seed_clip_share and support_near_min_share in "
         "[0, 1]");
   }
+  if (!(support_min_band_m >= 0 && std::isfinite(support_min_band_m)) ||
+      !(support_seed_gap_m >= 0 && std::isfinite(support_seed_gap_m))) {
+    return fail("support_min_band_m and support_seed_gap_m must be >= 0");
+  }
   if (!(depth_step_m >= 0) || !(depth_step_weight_scale > 0 && depth_step_weight_scale <= 1)) {
     return fail("need depth_step_m >= 0 and depth_step_weight_scale in (0, 1]");
   }
@@ -1301,6 +1358,8 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"support_lo_ransac", nullptr, &o.support_lo_ransac, nullptr},
       {"support_near_min_share", &o.support_near_min_share, nullptr, nullptr},
       {"support_seed_clip_share", &o.support_seed_clip_share, nullptr, nullptr},
+      {"support_min_band_m", &o.support_min_band_m, nullptr, nullptr},
+      {"support_seed_gap_m", &o.support_seed_gap_m, nullptr, nullptr},
       {"ellipsoid_support_feet", nullptr, &o.ellipsoid_support_feet, nullptr},
       {"concave_weight_scale", &o.concave_weight_scale, nullptr, nullptr},
       {"depth_step_m", &o.depth_step_m, nullptr, nullptr},

@@ -313,6 +313,88 @@ TEST(SegmentAtPixel, ClipsTheTableOutOfTheObjectSeedOfAFlatObject) {
   EXPECT_GT(cv::countNonZero(whole.mask & ~s.truth), cv::countNonZero(clipped.mask & ~s.truth));
 }
 
+TEST(SeedSphereSupport, MarksTheSupportInTheSeedSphereOnlyBeyondTheGapFromTheClippedSeed) {
+  // A 1 mm per pixel view of a table 1 m away (camera frame, the plane z = 1 with the camera on
+  // its positive side) and a 1 cm high strip on it (the clipped seed, rows 45-54); the object
+  // seed's sphere is the disk of 30 px round (50, 50).
+  oneclick_detail::Window w;
+  w.input.camera = CentredCamera(100, 100, 1000);
+  w.seed_camera_m = Eigen::Vector3d(0, 0, 0.99);
+  w.points_camera = cv::Mat(100, 100, CV_32FC3);
+  w.object_seed = cv::Mat(100, 100, CV_8U, cv::Scalar(0));
+  cv::circle(w.object_seed, cv::Point(50, 50), 30, cv::Scalar(255), -1);
+  cv::Mat kept(100, 100, CV_8U, cv::Scalar(0));
+  kept(cv::Rect(0, 45, 100, 10)).setTo(255);
+  kept &= w.object_seed;
+  for (int y = 0; y < 100; ++y) {
+    for (int x = 0; x < 100; ++x) {
+      const float z = kept.at<std::uint8_t>(y, x) ? 0.99f : 1.0f;
+      w.points_camera.at<cv::Vec3f>(y, x) =
+          cv::Vec3f((x - 49.5f) * z / 1000, (y - 49.5f) * z / 1000, z);
+    }
+  }
+  oneclick_detail::Plane table;
+  table.n = Eigen::Vector3d(0, 0, -1);
+  table.d = 1;
+  table.valid = true;
+  // gap 6 mm = 6 px at the seed's depth
+  const cv::Mat m = oneclick_detail::SeedSphereSupport(w, kept, table, 0.004, 0.006);
+  EXPECT_EQ(m.at<std::uint8_t>(50, 50), 0);    // the clipped seed
+  EXPECT_EQ(m.at<std::uint8_t>(40, 50), 0);    // table 5 px from it: free (a rock's low rim)
+  EXPECT_EQ(m.at<std::uint8_t>(30, 50), 255);  // table 15 px from it, in the sphere
+  EXPECT_EQ(m.at<std::uint8_t>(5, 50), 0);     // table outside the sphere: SupportMask's part
+  EXPECT_EQ(cv::countNonZero(m & ~w.object_seed), 0);
+  EXPECT_EQ(cv::countNonZero(oneclick_detail::SeedSphereSupport(w, kept, table, 0.004, 0.03)), 0);
+}
+
+// A card (9 x 6 cm, 3 mm thick) painted like the test table lying on it, 1 mm per pixel: its top
+// lies inside the support's 4 mm band, and only its height tells it from the table.
+Scene CardOnTheTable() {
+  Scene s;
+  const int w = 320, h = 240;
+  s.in.camera = CentredCamera(w, h, 800);
+  s.in.T_base_camera = CameraLookingDown();
+  s.in.image = cv::Mat(h, w, CV_8UC3);
+  s.in.depth_m = cv::Mat(h, w, CV_32F, cv::Scalar(0.8f));
+  s.truth = cv::Mat(h, w, CV_8U, cv::Scalar(0));
+  const cv::Rect card(115, 90, 90, 60);
+  s.truth(card).setTo(255);
+  s.in.depth_m(card).setTo(0.797f);
+  std::mt19937 rng(12);
+  std::normal_distribution<float> noise(0.0f, 3.0f);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const float g = 120 + 25 * std::sin(x * 0.15f + 3 * std::sin(y * 0.05f));
+      s.in.image.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(g * 0.9f + noise(rng)),
+                                                 cv::saturate_cast<uchar>(g * 0.95f + noise(rng)),
+                                                 cv::saturate_cast<uchar>(g + noise(rng)));
+    }
+  }
+  return s;
+}
+
+TEST(SegmentAtPixel, NarrowsTheSupportBandUnderACardLowerThanTheBand) {
+  const Scene s = CardOnTheTable();
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  // The 4 mm band alone: the table (the seed 3 mm above it) is no support.
+  o.support_min_band_m = 0;
+  EXPECT_EQ(SegmentAtPixel(s.in, 160, 120, o).support_plane_base.squaredNorm(), 0.0);
+  // The band of this click: half the seed's height, 1.5 mm. The table is the support, its band
+  // is kept out and the card above it is free to join.
+  o.support_min_band_m = 0.001;
+  const OneClickResult r = SegmentAtPixel(s.in, 160, 120, o);
+  EXPECT_NEAR(r.support_plane_base[2], 1.0, 1e-3);
+  EXPECT_NEAR(r.support_plane_base[3], 0.0, 5e-4);
+  EXPECT_GT(F1(s.truth, r.mask), 0.95);
+  EXPECT_EQ(cv::countNonZero(r.mask & ~s.truth), 0);
+  // A band below support_min_band_m is refused: the table is no support for a 3 mm seed height.
+  o.support_min_band_m = 0.002;
+  const OneClickResult strict = SegmentAtPixel(s.in, 160, 120, o);
+  EXPECT_FALSE(strict.support_plane_base[2] > 0.999 &&
+               std::abs(strict.support_plane_base[3]) < 5e-4);
+}
+
 TEST(SegmentAtPixel, GivesChapterFourItsOwnObjectSeedRadiusAndLeavesTheBaselinesTheShared) {
   const Scene s = TableWithBox(false, 5);
   OneClickOptions o;
@@ -501,6 +583,14 @@ TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
   o.own_seed_first_region = 2;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("own_seed_first_region"), std::string::npos);
+  o = OneClickOptions();
+  o.support_min_band_m = -0.001;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("support_min_band_m"), std::string::npos);
+  o = OneClickOptions();
+  o.support_seed_gap_m = -0.001;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("support_seed_gap_m"), std::string::npos);
 }
 
 TEST(FitPlaneRansac, JudgesEveryHypothesisByItsRefitWhenLocallyOptimised) {

@@ -143,6 +143,22 @@ struct OneClickOptions {
   /// on the table, a rock half in the sand) holds a disk of the support. 0: the whole seed. 0.5
   /// chosen on the suite (0.25 / 0.5 / 1 within 0.0003 F1; off -> 0.5: mean +0.013, docs/seg.md).
   double support_seed_clip_share = 0.5;
+  /// > 0: the supporting plane's band for a click is min(support_inlier_m,
+  /// support_seed_clip_share x the seed point's height above the plane), and a plane is accepted
+  /// as the support when that band is at least this (the seed then lies above the band); 0: the
+  /// band is support_inlier_m and the seed must lie above it. A card 2 mm high lies inside the
+  /// 4 mm band: its table was refused and a plane tilted through the card taken instead. Beyond
+  /// the thesis; 1 mm chosen on the whole suite (0.75 / 1 mm: ch4 F1 0.9414 / 0.9418, the card
+  /// 0.66 -> 0.87 / 0.90, no other object changes; docs/seg.md, session 12).
+  double support_min_band_m = 0.001;
+  /// > 0: inside the object seed's sphere the supporting plane's band is hard background too
+  /// where it lies farther than this from the object seed left by support_seed_clip_share (in
+  /// the image, at the seed's depth): the table disk the sphere round the top of a pen holds,
+  /// which the clip leaves free. A rock's own low rim lies next to its clipped seed and stays
+  /// free. 0 = off: the sphere is free of the band. Beyond the thesis; 6 mm chosen on the whole
+  /// suite (5 / 6 / 8 mm: ch4 F1 0.9432 / 0.9432 / 0.9424; below 6 mm the rocks lose their low
+  /// rims; docs/seg.md, session 12).
+  double support_seed_gap_m = 0.006;
   /// 1: the ellipsoid (4.3) is fitted to the region's points and their feet on the supporting
   /// plane (an object standing on it reaches down to it), so a region seeded on an object's top
   /// gets a model over its full height; 0: to the region's points alone (the thesis). Off: it
