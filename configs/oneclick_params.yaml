@@ -68,6 +68,9 @@ other_seed_min_share: 0.02
 other_seed_max_size_ratio: 3
 # 1: the first region also holds the clicked object's own plane seeds (those above the share)
 own_seed_first_region: 1
+# a piece of another object's seed whose mean appearance + texture LLR under the first models is
+# below minus this is the clicked object's (0 = off)
+other_seed_readmit_llr: 6.5
 # distance metric learning (4.4, eqs. 4.12-4.17)
 dml_mu: 100
 dml_eta: 0.05

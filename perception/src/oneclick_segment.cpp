@@ -557,9 +557,12 @@ struct Ch4Models {
 };
 
 // Unaries (eq. 4.2) from the object region `obj` and background region `bg` (CV_8U window),
-// evaluated on the active box (the only pixels the cut can label either way).
+// evaluated on the window rectangle `act` (the cut's: the active box, the only pixels the cut can
+// label either way). *appearance_llr (may be null) gets the colour + texture part of the LLR on
+// `act` (CV_32F, each term clamped).
 Ch4Models BuildUnaries(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
-                       const OneClickOptions& o) {
+                       const OneClickOptions& o, const cv::Rect& act,
+                       cv::Mat* appearance_llr = nullptr) {
   const oneclick_detail::Window& w = *s.w;
   const cv::Size ws = obj.size();
   // Object and background models on the same grids (ComputeBins).
@@ -623,8 +626,8 @@ Ch4Models BuildUnaries(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
   Ch4Models m;
   m.ellipsoid = oneclick_detail::BuildEllipsoidModel(obj_pts, scene_pts, o.ellipsoid,
                                                      o.ellipsoid_min_sigma_fraction);
-  const cv::Rect act = s.active;
   m.cost_object = cv::Mat(act.size(), CV_32F);
+  if (appearance_llr) *appearance_llr = cv::Mat(act.size(), CV_32F);
   m.cost_background = cv::Mat(act.size(), CV_32F);
   const bool use_k = ko.samples() > 0 && kbg.samples() > 0;
   const float max_llr = static_cast<float>(o.max_feature_llr);
@@ -652,6 +655,7 @@ Ch4Models BuildUnaries(const Ch4Scene& s, const cv::Mat& obj, const cv::Mat& bg,
       // Each feature contributes its -ln likelihood ratio (object minus background), clamped.
       float d = clampf(ao.NegLogBin(ba) - abg.NegLogBin(ba)) +
                 clampf(to.NegLogBin(bt) - tbg.NegLogBin(bt));
+      if (appearance_llr) appearance_llr->at<float>(y, x) = d;
       if (use_k && s.bin_k[i] >= 0) {
         const auto bk = static_cast<std::size_t>(s.bin_k[i]);
         d += clampf(ko.NegLogBin(bk) - kbg.NegLogBin(bk));
@@ -859,6 +863,48 @@ Ch4Cut CutCh4(const Ch4Scene& s, const Ch4Models& models, const Ch4Metric& metri
   return cut;
 }
 
+// other_seed_readmit_llr: CV_8U window mask (255) of the pieces of `candidates` (the other
+// objects' seeds inside the inner sphere; 8-connected components) whose mean appearance + texture
+// LLR (eq. 4.2's colour and texture terms, each clamped) under the first models, the object seed
+// and `own` against the ring and `support`, is below -other_seed_readmit_llr: they look like the
+// clicked object and unlike its surroundings.
+cv::Mat LooksLikeTheFirstRegion(const Ch4Scene& s, const cv::Mat& object_seed, const cv::Mat& own,
+                                const cv::Mat& support, const cv::Mat& candidates,
+                                const OneClickOptions& o) {
+  cv::Mat out(candidates.size(), CV_8U, cv::Scalar(0));
+  const cv::Rect box = cv::boundingRect(candidates);
+  if (box.area() == 0) return out;
+  cv::Mat obj = object_seed.clone();
+  if (!own.empty()) obj |= own;
+  cv::Mat bg = s.w->background_seed.clone();
+  if (!support.empty()) bg |= support;
+  cv::Mat llr;
+  BuildUnaries(s, obj, bg, o, box, &llr);
+  cv::Mat cc;
+  const int n = cv::connectedComponents(candidates(box), cc, 8, CV_32S);
+  std::vector<double> sum(static_cast<std::size_t>(n), 0.0);
+  std::vector<int> count(static_cast<std::size_t>(n), 0);
+  for (int y = 0; y < box.height; ++y) {
+    const int* c = cc.ptr<int>(y);
+    const float* l = llr.ptr<float>(y);
+    for (int x = 0; x < box.width; ++x) {
+      if (c[x] <= 0) continue;
+      sum[static_cast<std::size_t>(c[x])] += l[x];
+      ++count[static_cast<std::size_t>(c[x])];
+    }
+  }
+  std::vector<std::uint8_t> keep(static_cast<std::size_t>(n), 0);
+  for (std::size_t k = 1; k < keep.size(); ++k) {
+    keep[k] = count[k] > 0 && sum[k] < -o.other_seed_readmit_llr * count[k] ? 255 : 0;
+  }
+  for (int y = 0; y < box.height; ++y) {
+    const int* c = cc.ptr<int>(y);
+    std::uint8_t* m = out.ptr<std::uint8_t>(y + box.y) + box.x;
+    for (int x = 0; x < box.width; ++x) m[x] = keep[static_cast<std::size_t>(c[x])];
+  }
+  return out;
+}
+
 OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o,
                       OneClickResult r) {
   auto t0 = Clock::now();
@@ -895,15 +941,38 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     r.timings_s.emplace_back("support_plane", Since(t0));
     t0 = Clock::now();
   }
-  cv::Mat own_seeds;  // the clicked object's plane seeds (empty: not computed)
+  // KDE bins of every window pixel (they do not depend on the regions; the other seeds' test
+  // below reads them).
+  w.features.appearance.convertTo(s.lab, CV_32F);
+  s.ach = w.features.appearance.channels();
+  s.td = w.features.texture.channels();
+  s.texture_offset_px = o.ch3.texture_offset_px;
+  s.kde_bins = o.kde_bins;
+  s.support = support_plane;
+  ComputeRanges(&s);
+  ComputeBins(&s);
+  const double t_bins = Since(t0);
+  t0 = Clock::now();
+  cv::Mat own_seeds;   // the clicked object's plane seeds (empty: not computed)
+  cv::Mat readmitted;  // other_seed_readmit_llr: the other seeds' pieces taken as the object's
   if (o.other_seed_min_share > 0) {
     cv::Mat cut_seed;
-    never |= OtherObjectsSeeds(w, object_seed, o, &own_seeds, &cut_seed);
+    const cv::Mat others = OtherObjectsSeeds(w, object_seed, o, &own_seeds, &cut_seed);
     if (!cut_seed.empty()) object_seed = cut_seed;
+    if (o.other_seed_readmit_llr > 0) {
+      // other_seed_readmit_llr: the pieces that look like the first region are the clicked
+      // object's (free, and in the first region).
+      const cv::Mat readmit = LooksLikeTheFirstRegion(s, object_seed, own_seeds & (never == 0),
+                                                      support, others & (never == 0), o);
+      own_seeds |= readmit;
+      never |= others - readmit;
+      if (cv::countNonZero(readmit) > 0) readmitted = readmit;
+    } else {
+      never |= others;
+    }
     r.timings_s.emplace_back("other_seeds", Since(t0));
     t0 = Clock::now();
   }
-  s.support = support_plane;
   if (support_plane.valid) {
     // To the base frame: n_b = R n_c, d_b = d_c - n_b . t.
     const Eigen::Vector3d nb = w.input.T_base_camera.linear() * support_plane.n;
@@ -918,16 +987,12 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     s.normals = HoughNormals(w.points_camera, o.normals, need);
   }
   r.timings_s.emplace_back("hough_normals", Since(t0));
-  w.features.appearance.convertTo(s.lab, CV_32F);
-  s.ach = w.features.appearance.channels();
-  s.td = w.features.texture.channels();
-  s.texture_offset_px = o.ch3.texture_offset_px;
   t0 = Clock::now();
-  s.kde_bins = o.kde_bins;
-  ComputeRanges(&s);
-  ComputeBins(&s);
   PrecomputeEdges(&s, never);
-  r.timings_s.emplace_back("edge_features", Since(t0));
+  r.timings_s.emplace_back("edge_features", t_bins + Since(t0));
+  // The cut keeps its components holding a pixel of the object seed, or of a readmitted piece (a
+  // piece of the object split off in the image by an object standing on it).
+  const cv::Mat anchor = readmitted.empty() ? object_seed : (object_seed | readmitted);
   cv::Mat obj = object_seed.clone();
   // own_seed_first_region: the first models (KDEs, ellipsoid, metric) also learn the clicked
   // object's own plane seeds.
@@ -975,7 +1040,7 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
           for (int task = tasks.start; task < tasks.end; ++task) {
             const auto t2 = Clock::now();
             if (task == 0) {
-              models = BuildUnaries(s, obj, bg_model, o);
+              models = BuildUnaries(s, obj, bg_model, o, s.active);
               s_models = Since(t2);
             } else {
               // Dissimilar points from the region known to be background: the ring and beyond.
@@ -999,7 +1064,7 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     h.dml_loss = metric.dml.objective;
     t1 = Clock::now();
     Ch4Cut cut = CutCh4(s, models, metric, never, hard_object, o, &graph, &solver);
-    cv::Mat mask = oneclick_detail::KeepAnchoredComponents(cut.mask, object_seed);
+    cv::Mat mask = oneclick_detail::KeepAnchoredComponents(cut.mask, anchor);
     // Collapse (figure 4.11): the cut dropped the object seed. Recover by re-cutting with the
     // object seed as a hard constraint (kept for the remaining iterations).
     const int kept_seed = cv::countNonZero(mask & object_seed);
@@ -1008,7 +1073,7 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
       h.event = "collapse";
       hard_object = object_seed;
       cut = CutCh4(s, models, metric, never, hard_object, o, &graph, &solver);
-      mask = oneclick_detail::KeepAnchoredComponents(cut.mask, object_seed);
+      mask = oneclick_detail::KeepAnchoredComponents(cut.mask, anchor);
       h.event += cv::countNonZero(mask) > 0 ? ", recovered (object seed hard)" : ", not recovered";
     }
     t_cut += Since(t1);
@@ -1230,6 +1295,9 @@ bool OneClickOptions::IsValid(std::string* error) const {
   if (!(other_seed_max_size_ratio >= 0 && std::isfinite(other_seed_max_size_ratio))) {
     return fail("other_seed_max_size_ratio must be >= 0");
   }
+  if (!(other_seed_readmit_llr >= 0 && std::isfinite(other_seed_readmit_llr))) {
+    return fail("other_seed_readmit_llr must be >= 0");
+  }
   if (!(other_seed_min_share >= 0 && other_seed_min_share <= 1) ||
       (own_seed_first_region != 0 && own_seed_first_region != 1)) {
     return fail("other_seed_min_share must be in [0, 1], own_seed_first_region 0 or 1");
@@ -1308,6 +1376,7 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"other_seed_min_share", &o.other_seed_min_share, nullptr, nullptr},
       {"other_seed_max_size_ratio", &o.other_seed_max_size_ratio, nullptr, nullptr},
       {"own_seed_first_region", nullptr, &o.own_seed_first_region, nullptr},
+      {"other_seed_readmit_llr", &o.other_seed_readmit_llr, nullptr, nullptr},
       {"dml_mu", &o.dml.mu, nullptr, nullptr},
       {"dml_eta", &o.dml.eta, nullptr, nullptr},
       {"dml_iterations", nullptr, &o.dml.iterations, nullptr},

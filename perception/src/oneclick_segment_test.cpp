@@ -432,6 +432,47 @@ TEST(SegmentAtPixel, CutsTheObjectSeedWhereItReachesIntoALargerNeighboursPlaneSe
   EXPECT_GT(F1(s.truth, on.mask), 0.9);
 }
 
+TEST(SegmentAtPixel, TakesTheFarPieceOfABookSplitByTheBoxStandingOnItWhenItLooksLikeTheClickedOne) {
+  // A red book (2 cm high) on the textured table with a green box (8 cm high) standing across its
+  // middle: in the image the book is two pieces, each with its own plane seed. The far piece's
+  // seed does not reach into the seed sphere, so it is another object's and hard background;
+  // its colour and texture are the clicked piece's and unlike the table's, so with the rule it
+  // is the clicked object's, free, in the first region and kept although it does not touch it.
+  Scene s = TableWithBox(false, 10);
+  s.in.T_base_camera = CameraLookingDown();
+  PaintLikeTheTable(&s, cv::Rect(90, 60, 60, 50), 0.8f);
+  const cv::Rect book(62, 70, 56, 36), box(88, 62, 12, 52);
+  const cv::Rect near_piece(book.x, book.y, box.x - book.x, book.height),
+      far_piece(box.br().x, book.y, book.br().x - box.br().x, book.height);
+  std::mt19937 rng(10);
+  std::normal_distribution<float> noise(0.0f, 3.0f);
+  auto paint = [&](const cv::Rect& r, float z_m, cv::Vec3b c) {
+    s.in.depth_m(r).setTo(z_m);
+    for (int y = r.y; y < r.br().y; ++y) {
+      for (int x = r.x; x < r.br().x; ++x) {
+        cv::Vec3b v = c;
+        for (int k = 0; k < 3; ++k) v[k] = cv::saturate_cast<uchar>(v[k] + noise(rng));
+        s.in.image.at<cv::Vec3b>(y, x) = v;
+      }
+    }
+  };
+  paint(book, 0.78f, cv::Vec3b(40, 50, 190));
+  paint(box, 0.72f, cv::Vec3b(60, 170, 60));
+  s.truth.setTo(0);
+  s.truth(near_piece).setTo(255);
+  s.truth(far_piece).setTo(255);
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  o.other_seed_readmit_llr = 0;
+  const cv::Mat off = SegmentAtPixel(s.in, 75, 88, o).mask;
+  o.other_seed_readmit_llr = 6.5;
+  const cv::Mat on = SegmentAtPixel(s.in, 75, 88, o).mask;
+  EXPECT_LT(cv::countNonZero(off(far_piece)), far_piece.area() / 10);
+  EXPECT_GT(cv::countNonZero(on(far_piece)), far_piece.area() * 9 / 10);
+  EXPECT_LT(cv::countNonZero(on(box)), box.area() / 20);
+  EXPECT_GT(F1(s.truth, on), 0.9);
+}
+
 TEST(SegmentAtPixel, TakesTheRaisedPlatformAsTheSupportWhenNoPlaneReachesTheRing) {
   // A 6 cm platform (16 x 16 cm) on a bumpy table (blocks of random height, like gravel), and on
   // it a 4 x 4 x 1.2 cm box, everything painted like the table. Round the box's top the
@@ -501,6 +542,10 @@ TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
   o.own_seed_first_region = 2;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("own_seed_first_region"), std::string::npos);
+  o = OneClickOptions();
+  o.other_seed_readmit_llr = -1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("other_seed_readmit_llr"), std::string::npos);
 }
 
 TEST(FitPlaneRansac, JudgesEveryHypothesisByItsRefitWhenLocallyOptimised) {

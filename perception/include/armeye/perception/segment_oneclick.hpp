@@ -186,6 +186,17 @@ struct OneClickOptions {
   /// whole object rather than the seed sphere's cap of it; the cut still decides every pixel. 0:
   /// the object seed alone (the thesis). Beyond the thesis; docs/seg.md, session 10.
   int own_seed_first_region = 1;
+  /// > 0 (with other_seed_min_share > 0): a piece of the other objects' seeds (an 8-connected
+  /// component of them inside the inner sphere) whose mean appearance + texture log-likelihood
+  /// ratio (object minus background, the first models: the first region against the ring and the
+  /// supporting plane's band) is below -this value looks like the clicked object, not like its
+  /// surroundings: it is the clicked object's (a far piece of it split off by an object standing on
+  /// it), free and in the first region, and the cut keeps its components holding such a piece
+  /// (the far piece need not touch the seed's in the image). The ellipsoid does not vote (the first
+  /// one spans the seed's side of the object only). 0 = off. Beyond the thesis; 6.5 chosen on the
+  /// whole suite (6 to 7.5 give the same F1, 5 lets a neighbour in, 8.5 loses the gain; docs/seg.md,
+  /// session 12).
+  double other_seed_readmit_llr = 6.5;
   // --- distance metric learning, 4.4 ---
   DmlOptions dml;
   int dml_max_triplets = 2000;
