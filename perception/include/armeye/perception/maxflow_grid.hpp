@@ -7,7 +7,9 @@
 // pointers, a neighbour is an index offset on a grid padded by one pixel of zero capacity, the
 // residual capacities of one node's eight arcs share a 32-byte block, and node state is 16
 // bytes (float and int32 capacities). Written from the published algorithm (Boykov and Kolmogorov,
-// PAMI 2004); no GPL code.
+// PAMI 2004); no GPL code. Before the search, Solve fixes the pixels whose terminal outweighs
+// all their arcs toward the other terminal (seeds, strong unaries: most of a segmentation graph)
+// and folds their arcs into their free neighbours' terminals, which keeps the cut function.
 //
 // Inputs: a GridGraph8 (terminal capacities per pixel, eight directed arc capacities per pixel).
 // Output: the max-flow value (= min-cut cost) and the minimal source side of a minimum cut (the
