@@ -68,6 +68,11 @@ other_seed_min_share: 0.02
 other_seed_max_size_ratio: 3
 # 1: the first region also holds the clicked object's own plane seeds (those above the share)
 own_seed_first_region: 1
+# a neighbour sharing the clicked object's plane seed beyond its whole, level top (two cans side by
+# side): band of the top face (0 = off), largest open share of its outline, least seed height
+own_seed_top_band_m: 0.003
+own_seed_top_max_open: 0.3
+own_seed_top_min_height_m: 0.055
 # distance metric learning (4.4, eqs. 4.12-4.17)
 dml_mu: 100
 dml_eta: 0.05

@@ -400,6 +400,170 @@ cv::Mat OtherObjectsSeeds(const oneclick_detail::Window& w, const cv::Mat& objec
   return others;
 }
 
+// The clicked object's own plane seeds under its top face (beyond the thesis;
+// OneClickOptions::own_seed_top_band_m > 0). Two objects standing side by side with level tops
+// (touching-2's cans) can share one chapter-3 seed: their tops touch, and the depth joins them in
+// a level bridge. Seen along the supporting plane's normal (a kTopViewCellM grid of the points of
+// `own` and `object_seed`), the clicked top face is the object seed's cells within
+// own_seed_top_band_m of the seed point's height (their component holding the seed point). It
+// is taken as the top of the clicked object, which lies under it, when
+//  - the seed point is at least own_seed_top_min_height_m above the support,
+//  - the face covers at least kTopMinFaceM2 and kTopFill of its convex hull (a filled top, not
+//    the ring a level band cuts out of a ball or a cup's rim),
+//  - the level surface continues kTopOpenCells beyond at most own_seed_top_max_open of the
+//    face's outline cells (the object seed holds the top whole but for an opening),
+//  - kTopSeedInside of the object seed's points lie over the face's hull grown by kTopMarginM
+//    (the "prism"), and beyond it lie level cells of at least kTopOtherFace of the face's cells,
+//    whose largest inscribed disc is wider than the opening (a second top behind a neck, not
+//    the rest of one long top).
+// Then the pixels of `own` outside the prism (the object seed's excluded) are another object's.
+// Returns `own` without them; *other_side (CV_8U window, 255) gets them. Nothing moves (own
+// returned whole, *other_side empty) when a test fails or fewer than kTopMinMovedShare of
+// `own` would move.
+constexpr double kTopViewCellM = 0.0025;   // top-view grid cell: about 4 px at 0.7 m
+constexpr int kTopOpenCells = 8;           // 2 cm of level surface beyond the face: open
+constexpr double kTopMinFaceM2 = 0.0012;   // 12 cm^2 (a 6 cm can's top: 28 cm^2)
+constexpr double kTopFill = 0.7;           // face cells / cells of its convex hull
+constexpr double kTopMarginM = 0.005;      // the prism: the face's hull grown by 5 mm
+constexpr double kTopSeedInside = 0.9;     // share of the object seed's points in the prism
+constexpr double kTopOtherFace = 0.5;      // level cells beyond the prism / the face's cells
+constexpr double kTopMinMovedShare = 0.2;  // share of `own` that must move
+cv::Mat OwnSeedsUnderTopFace(const oneclick_detail::Window& w,
+                             const oneclick_detail::Plane& support, const cv::Mat& object_seed,
+                             const cv::Mat& own, const OneClickOptions& o, cv::Mat* other_side) {
+  const cv::Size ws = own.size();
+  *other_side = cv::Mat(ws, CV_8U, cv::Scalar(0));
+  const int own_px = cv::countNonZero(own);
+  if (!support.valid || o.own_seed_top_band_m <= 0 || own_px == 0) return own;
+  // An orthonormal basis (e1, e2) of the plane; heights along n.
+  const Eigen::Vector3d n = support.n.normalized();
+  const Eigen::Vector3d a =
+      std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d e1 = n.cross(a).normalized(), e2 = n.cross(e1);
+  const double seed_h = n.dot(w.seed_camera_m) + support.d;
+  if (seed_h < o.own_seed_top_min_height_m) return own;
+  struct Proj {
+    cv::Point px;
+    Eigen::Vector2d t;  // position on the plane (m)
+    bool level;         // within own_seed_top_band_m of the seed's height
+  };
+  std::vector<Proj> proj;
+  double lo1 = std::numeric_limits<double>::max(), lo2 = lo1, hi1 = -lo1, hi2 = -lo1;
+  for (int y = 0; y < ws.height; ++y) {
+    const cv::Vec3f* p = w.points_camera.ptr<cv::Vec3f>(y);
+    const std::uint8_t* mo = own.ptr<std::uint8_t>(y);
+    const std::uint8_t* ms = object_seed.ptr<std::uint8_t>(y);
+    for (int x = 0; x < ws.width; ++x) {
+      if (!(mo[x] || ms[x]) || !std::isfinite(p[x][2])) continue;
+      const Eigen::Vector3d q(p[x][0], p[x][1], p[x][2]);
+      const Eigen::Vector2d t(q.dot(e1), q.dot(e2));
+      lo1 = std::min(lo1, t.x());
+      hi1 = std::max(hi1, t.x());
+      lo2 = std::min(lo2, t.y());
+      hi2 = std::max(hi2, t.y());
+      proj.push_back(
+          {cv::Point(x, y), t, std::abs(n.dot(q) + support.d - seed_h) <= o.own_seed_top_band_m});
+    }
+  }
+  if (proj.empty()) return own;
+  const int margin_cells = static_cast<int>(std::lround(kTopMarginM / kTopViewCellM));
+  const int pad = std::max(margin_cells, kTopOpenCells) + 2;
+  const int gw = static_cast<int>((hi1 - lo1) / kTopViewCellM) + 1 + 2 * pad;
+  const int gh = static_cast<int>((hi2 - lo2) / kTopViewCellM) + 1 + 2 * pad;
+  if (static_cast<double>(gw) * gh > 4e6) return own;  // a footprint this large is no object
+  auto cell_of = [&](const Eigen::Vector2d& t) {
+    return cv::Point(static_cast<int>((t.x() - lo1) / kTopViewCellM) + pad,
+                     static_cast<int>((t.y() - lo2) / kTopViewCellM) + pad);
+  };
+  // face: level cells of the object seed; level: level cells of both masks.
+  cv::Mat face(gh, gw, CV_8U, cv::Scalar(0)), level(gh, gw, CV_8U, cv::Scalar(0));
+  for (const Proj& q : proj) {
+    if (!q.level) continue;
+    const cv::Point c = cell_of(q.t);
+    level.at<std::uint8_t>(c) = 255;
+    if (object_seed.at<std::uint8_t>(q.px)) face.at<std::uint8_t>(c) = 255;
+  }
+  const cv::Mat k3 = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
+  cv::morphologyEx(face, face, cv::MORPH_CLOSE, k3);
+  cv::morphologyEx(level, level, cv::MORPH_CLOSE, k3);
+  const cv::Point seed_cell = cell_of({w.seed_camera_m.dot(e1), w.seed_camera_m.dot(e2)});
+  cv::Mat anchor(gh, gw, CV_8U, cv::Scalar(0));
+  cv::circle(anchor, seed_cell, 1, cv::Scalar(255), -1);
+  face = oneclick_detail::KeepAnchoredComponents(face, anchor);
+  const int face_n = cv::countNonZero(face);
+  if (face_n * kTopViewCellM * kTopViewCellM < kTopMinFaceM2) return own;
+  // The face's outline, and the outline cells where the level surface continues beyond it for
+  // kTopOpenCells cells along a grid axis (a rim's own ring of side points in the band is
+  // narrower).
+  int outline = 0, open = 0;
+  for (int y = 1; y + 1 < gh; ++y) {
+    for (int x = 1; x + 1 < gw; ++x) {
+      if (!face.at<std::uint8_t>(y, x)) continue;
+      bool edge = false, cont = false;
+      for (const cv::Point d :
+           {cv::Point(1, 0), cv::Point(-1, 0), cv::Point(0, 1), cv::Point(0, -1)}) {
+        if (face.at<std::uint8_t>(y + d.y, x + d.x)) continue;
+        edge = true;
+        bool all = true;
+        for (int j = 1; j <= kTopOpenCells && all; ++j) {
+          const cv::Point q(x + j * d.x, y + j * d.y);
+          all = q.x >= 0 && q.y >= 0 && q.x < gw && q.y < gh && level.at<std::uint8_t>(q);
+        }
+        cont = cont || all;
+      }
+      outline += edge;
+      open += cont;
+    }
+  }
+  if (outline == 0 || open > o.own_seed_top_max_open * outline) return own;
+  std::vector<cv::Point> face_cells, hull;
+  cv::findNonZero(face, face_cells);
+  cv::convexHull(face_cells, hull);
+  cv::Mat prism(gh, gw, CV_8U, cv::Scalar(0));
+  cv::fillConvexPoly(prism, hull, cv::Scalar(255));
+  if (face_n < kTopFill * cv::countNonZero(prism)) return own;
+  if (margin_cells > 0) {
+    cv::dilate(prism, prism,
+               cv::getStructuringElement(cv::MORPH_ELLIPSE,
+                                         cv::Size(2 * margin_cells + 1, 2 * margin_cells + 1)));
+  }
+  int seed_n = 0, seed_in = 0;
+  cv::Mat level_out(gh, gw, CV_8U, cv::Scalar(0));
+  for (const Proj& q : proj) {
+    const cv::Point c = cell_of(q.t);
+    if (object_seed.at<std::uint8_t>(q.px)) {
+      ++seed_n;
+      seed_in += prism.at<std::uint8_t>(c) != 0;
+    } else if (q.level && !prism.at<std::uint8_t>(c)) {
+      level_out.at<std::uint8_t>(c) = 255;
+    }
+  }
+  if (seed_in < kTopSeedInside * seed_n || cv::countNonZero(level_out) < kTopOtherFace * face_n) {
+    return own;
+  }
+  // A neck: the level top beyond is wider (its largest inscribed disc, in cells) than the face's
+  // opening onto it (its open outline cells).
+  cv::Mat dist;
+  cv::distanceTransform(level_out, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  double r_beyond = 0;
+  cv::minMaxLoc(dist, nullptr, &r_beyond);
+  if (2 * r_beyond <= open) return own;
+  cv::Mat kept = own.clone();
+  int moved = 0;
+  for (const Proj& q : proj) {
+    if (!own.at<std::uint8_t>(q.px) || object_seed.at<std::uint8_t>(q.px)) continue;
+    if (prism.at<std::uint8_t>(cell_of(q.t))) continue;
+    kept.at<std::uint8_t>(q.px) = 0;
+    other_side->at<std::uint8_t>(q.px) = 255;
+    ++moved;
+  }
+  if (moved < kTopMinMovedShare * own_px) {
+    other_side->setTo(0);
+    return own;
+  }
+  return kept;
+}
+
 // Hard background of the cut: the background ring, everything beyond the outer sphere and the
 // supporting plane's band (`support`, may be empty).
 cv::Mat NeverObject(const oneclick_detail::Window& w, const cv::Mat& support) {
@@ -900,6 +1064,12 @@ OneClickResult RunCh4(const oneclick_detail::Window& w, const OneClickOptions& o
     cv::Mat cut_seed;
     never |= OtherObjectsSeeds(w, object_seed, o, &own_seeds, &cut_seed);
     if (!cut_seed.empty()) object_seed = cut_seed;
+    if (o.own_seed_top_band_m > 0) {
+      // own_seed_top_band_m: a neighbour sharing the clicked object's plane seed beyond its top.
+      cv::Mat other_side;
+      own_seeds = OwnSeedsUnderTopFace(w, support_plane, object_seed, own_seeds, o, &other_side);
+      never |= other_side & (object_seed == 0);
+    }
     r.timings_s.emplace_back("other_seeds", Since(t0));
     t0 = Clock::now();
   }
@@ -1234,6 +1404,13 @@ bool OneClickOptions::IsValid(std::string* error) const {
       (own_seed_first_region != 0 && own_seed_first_region != 1)) {
     return fail("other_seed_min_share must be in [0, 1], own_seed_first_region 0 or 1");
   }
+  if (!(own_seed_top_band_m >= 0 && std::isfinite(own_seed_top_band_m)) ||
+      !(own_seed_top_max_open >= 0 && own_seed_top_max_open <= 1) ||
+      !std::isfinite(own_seed_top_min_height_m)) {
+    return fail(
+        "own_seed_top_band_m must be >= 0, own_seed_top_max_open in [0, 1], "
+        "own_seed_top_min_height_m finite");
+  }
   if (!(concave_weight_scale > 0 && concave_weight_scale <= 10)) {
     return fail("concave_weight_scale must be in (0, 10]");
   }
@@ -1308,6 +1485,9 @@ std::vector<param_detail::ParamRef> Refs(OneClickOptions& o) {
       {"other_seed_min_share", &o.other_seed_min_share, nullptr, nullptr},
       {"other_seed_max_size_ratio", &o.other_seed_max_size_ratio, nullptr, nullptr},
       {"own_seed_first_region", nullptr, &o.own_seed_first_region, nullptr},
+      {"own_seed_top_band_m", &o.own_seed_top_band_m, nullptr, nullptr},
+      {"own_seed_top_max_open", &o.own_seed_top_max_open, nullptr, nullptr},
+      {"own_seed_top_min_height_m", &o.own_seed_top_min_height_m, nullptr, nullptr},
       {"dml_mu", &o.dml.mu, nullptr, nullptr},
       {"dml_eta", &o.dml.eta, nullptr, nullptr},
       {"dml_iterations", nullptr, &o.dml.iterations, nullptr},

@@ -470,6 +470,39 @@ TEST(SegmentAtPixel, TakesTheRaisedPlatformAsTheSupportWhenNoPlaneReachesTheRing
   EXPECT_GT(F1(s.truth, on.mask), F1(s.truth, off.mask) + 0.1);
 }
 
+TEST(SegmentAtPixel, KeepsTheOtherCanOfASharedPlaneSeedOutWhenTheClickedTopIsWhole) {
+  // Two discs 3 cm in radius (about 12 px at 0.73 m), their tops level 7 cm above the table and
+  // joined by a level bridge 3.5 cm wide where they touch, all painted like the table: one
+  // chapter-3 plane seed holds both, so with own_seed_first_region both are the first region
+  // and the neighbour joins. The seed sphere round the clicked disc's centre holds its top whole,
+  // open only at the bridge, and beyond the bridge lies the neighbour's wider level top: its part
+  // of the shared seed is another object's.
+  Scene s = TableWithBox(false, 10);
+  s.in.T_base_camera = CameraLookingDown();
+  PaintLikeTheTable(&s, cv::Rect(90, 60, 60, 50), 0.8f);
+  const cv::Point c1(108, 90), c2(132, 90);
+  cv::Mat tops(s.in.depth_m.size(), CV_8U, cv::Scalar(0)), other = tops.clone();
+  cv::circle(tops, c1, 12, cv::Scalar(255), -1);
+  cv::circle(other, c2, 12, cv::Scalar(255), -1);
+  tops |= other;
+  tops(cv::Rect(116, 83, 8, 15)).setTo(255);  // the bridge
+  PaintLikeTheTable(&s, cv::boundingRect(tops), 0.8f);
+  s.in.depth_m.setTo(0.73f, tops);
+  s.truth.setTo(0);
+  cv::circle(s.truth, c1, 12, cv::Scalar(255), -1);
+  OneClickOptions o;
+  o.depth_median_ksize = 1;
+  o.depth_step_m = 0;  // the tops' 7 cm edge would stop any cut at the tops
+  o.own_seed_top_band_m = 0;
+  const cv::Mat off = SegmentAtPixel(s.in, c1.x, c1.y, o).mask;
+  o.own_seed_top_band_m = 0.003;
+  const cv::Mat on = SegmentAtPixel(s.in, c1.x, c1.y, o).mask;
+  const int other_px = cv::countNonZero(other);
+  EXPECT_GT(cv::countNonZero(off & other), other_px / 2);
+  EXPECT_LT(cv::countNonZero(on & other), other_px / 10);
+  EXPECT_GT(F1(s.truth, on), 0.85);
+}
+
 TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
   OneClickOptions o;
   std::string error;
@@ -501,6 +534,10 @@ TEST(OneClickOptions, RejectsOutOfRangeSupportAndConcaveSettings) {
   o.own_seed_first_region = 2;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("own_seed_first_region"), std::string::npos);
+  o = OneClickOptions();
+  o.own_seed_top_max_open = 1.5;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("own_seed_top_max_open"), std::string::npos);
 }
 
 TEST(FitPlaneRansac, JudgesEveryHypothesisByItsRefitWhenLocallyOptimised) {
