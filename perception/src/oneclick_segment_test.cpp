@@ -265,7 +265,9 @@ TEST(SegmentAtPixel, NeverTakesTheClickedSurfaceOrAPlaneAboveTheSeedForTheSuppor
 
 // A pen (a capsule of 5 mm radius, 13 cm long) lying on the test table, 1 mm per pixel: the
 // object seed's sphere (2.5 cm) around its top holds a disk of the table.
-Scene PenOnTheTable() {
+// An empty 320 x 240 view of the test table 0.8 m below the camera (1 mm per pixel), nothing
+// painted yet.
+Scene TableLookingDown() {
   Scene s;
   const int w = 320, h = 240;
   s.in.camera = CentredCamera(w, h, 800);
@@ -273,15 +275,27 @@ Scene PenOnTheTable() {
   s.in.image = cv::Mat(h, w, CV_8UC3);
   s.in.depth_m = cv::Mat(h, w, CV_32F, cv::Scalar(0.8f));
   s.truth = cv::Mat(h, w, CV_8U, cv::Scalar(0));
+  return s;
+}
+
+// The table's pattern at (x, y), its channels scaled by `tint`, with sensor noise.
+cv::Vec3b NoisyTableColour(int x, int y, const cv::Vec3f& tint, std::mt19937& rng,
+                           std::normal_distribution<float>& noise) {
+  const float g = 120 + 25 * std::sin(x * 0.15f + 3 * std::sin(y * 0.05f));
+  const uchar b = cv::saturate_cast<uchar>(g * tint[0] + noise(rng));
+  const uchar gr = cv::saturate_cast<uchar>(g * tint[1] + noise(rng));
+  return cv::Vec3b(b, gr, cv::saturate_cast<uchar>(g * tint[2] + noise(rng)));
+}
+
+Scene PenOnTheTable() {
+  Scene s = TableLookingDown();
+  const int w = s.in.image.cols, h = s.in.image.rows;
   std::mt19937 rng(11);
   std::normal_distribution<float> noise(0.0f, 3.0f);
   const double r_m = 0.005, px_m = 0.8 / 800;
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
-      const float g = 120 + 25 * std::sin(x * 0.15f + 3 * std::sin(y * 0.05f));
-      cv::Vec3b c(cv::saturate_cast<uchar>(g * 0.6f + noise(rng)),
-                  cv::saturate_cast<uchar>(g * 0.8f + noise(rng)),
-                  cv::saturate_cast<uchar>(g + noise(rng)));
+      cv::Vec3b c = NoisyTableColour(x, y, cv::Vec3f(0.6f, 0.8f, 1.0f), rng, noise);
       const double dy_m = (y - h / 2.0 + 0.5) * px_m;
       if (std::abs(x - w / 2.0) < 65 && std::abs(dy_m) < r_m) {
         // Depth of the cylinder's surface (the camera is 0.8 m above the table, the axis 5 mm).
@@ -350,24 +364,16 @@ TEST(SeedSphereSupport, MarksTheSupportInTheSeedSphereOnlyBeyondTheGapFromTheCli
 // A card (9 x 6 cm, 3 mm thick) painted like the test table lying on it, 1 mm per pixel: its top
 // lies inside the support's 4 mm band, and only its height tells it from the table.
 Scene CardOnTheTable() {
-  Scene s;
-  const int w = 320, h = 240;
-  s.in.camera = CentredCamera(w, h, 800);
-  s.in.T_base_camera = CameraLookingDown();
-  s.in.image = cv::Mat(h, w, CV_8UC3);
-  s.in.depth_m = cv::Mat(h, w, CV_32F, cv::Scalar(0.8f));
-  s.truth = cv::Mat(h, w, CV_8U, cv::Scalar(0));
+  Scene s = TableLookingDown();
   const cv::Rect card(115, 90, 90, 60);
   s.truth(card).setTo(255);
   s.in.depth_m(card).setTo(0.797f);
   std::mt19937 rng(12);
   std::normal_distribution<float> noise(0.0f, 3.0f);
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      const float g = 120 + 25 * std::sin(x * 0.15f + 3 * std::sin(y * 0.05f));
-      s.in.image.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(g * 0.9f + noise(rng)),
-                                                 cv::saturate_cast<uchar>(g * 0.95f + noise(rng)),
-                                                 cv::saturate_cast<uchar>(g + noise(rng)));
+  for (int y = 0; y < s.in.image.rows; ++y) {
+    for (int x = 0; x < s.in.image.cols; ++x) {
+      s.in.image.at<cv::Vec3b>(y, x) =
+          NoisyTableColour(x, y, cv::Vec3f(0.9f, 0.95f, 1.0f), rng, noise);
     }
   }
   return s;

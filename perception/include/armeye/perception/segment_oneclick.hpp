@@ -210,8 +210,8 @@ struct OneClickOptions {
   /// it), free and in the first region, and the cut keeps its components holding such a piece
   /// (the far piece need not touch the seed's in the image). The ellipsoid does not vote (the first
   /// one spans the seed's side of the object only). 0 = off. Beyond the thesis; 6.5 chosen on the
-  /// whole suite (6 to 7.5 give the same F1, 5 lets a neighbour in, 8.5 loses the gain; docs/seg.md,
-  /// session 12).
+  /// whole suite (6 to 7.5 give the same F1, 5 lets a neighbour in, 8.5 loses the gain;
+  /// docs/seg.md, session 12).
   double other_seed_readmit_llr = 6.5;
   /// > 0 (with other_seed_min_share > 0): the clicked object's own plane seeds are cut to what
   /// lies under its top face, seen along the supporting plane's normal, when the click is on a
