@@ -401,11 +401,15 @@ Status CanOpenJointBus::Cycle(std::vector<JointState>* states) {
       latch("drive fault (statusword " + Hex(n.statusword, 4) + ")" +
             (n.last_emcy.empty() ? "" : ", " + n.last_emcy));
     }
-    // Encoder stuck: enabled, far from the target, and not a single count of change.
+    // Encoder stuck: enabled, far from the target, and not a single count of change. A cycle
+    // without a fresh TPDO brings no new position: it neither resets nor advances the check
+    // (a late TPDO under load must not hide a stuck encoder; a missing one is reported above).
     const double far_counts = std::max(50.0, kStuckFarRad * std::abs(jc.CountsPerRad()));
-    if (st == cia402::State::kOperationEnabled && n.tpdo1_this_cycle &&
+    if (st == cia402::State::kOperationEnabled &&
         std::abs(double(n.target) - n.position) > far_counts) {
-      if (n.position != n.stuck_reference || n.stuck_since_ns == 0) {
+      if (!n.tpdo1_this_cycle) {
+        // no new sample this cycle
+      } else if (n.position != n.stuck_reference || n.stuck_since_ns == 0) {
         n.stuck_reference = n.position;
         n.stuck_since_ns = now;
       } else if (now - n.stuck_since_ns > kStuckEncoderNs) {
