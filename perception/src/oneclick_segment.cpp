@@ -275,38 +275,32 @@ cv::Mat SupportMask(const oneclick_detail::Window& w, const OneClickOptions& o,
   // The fit's inlier threshold is tighter than the band, so no plane between the support and a
   // flat object's top holds both in its inliers.
   const double fit = std::min(o.support_inlier_m, o.support_fit_m);
-  auto accept = [&](const oneclick_detail::Plane& h) {
-    const double hs = h.n.dot(seed) + h.d;  // the seed's signed height
-    const double sign = hs >= 0 ? 1.0 : -1.0;
-    if (!(SeedHeightAccepted(std::abs(hs), o) && sign * h.n.dot(up_camera) >= cos_tilt)) {
-      return false;
-    }
-    // The support reaches beyond the object: a plane holding too little of the ring is one of
-    // the object's faces (or a plane through it), not what it stands on.
-    std::size_t in_ring = 0;
-    for (const Eigen::Vector3d& p : ring_pts) in_ring += std::abs(h.n.dot(p) + h.d) < fit;
-    return static_cast<double>(in_ring) >=
-           o.support_min_ring_share * static_cast<double>(ring_pts.size());
+  // A plane is accepted when its normal is within the tilt of up, the seed lies above its band,
+  // and it holds at least `share` of the points `ref` (within the fit's threshold).
+  auto accepts = [&](const std::vector<Eigen::Vector3d>& ref, double share) {
+    const std::vector<Eigen::Vector3d>* points = &ref;  // outlives the fit
+    return [points, share, &seed, &up_camera, cos_tilt, fit, &o](const oneclick_detail::Plane& h) {
+      const double hs = h.n.dot(seed) + h.d;  // the seed's signed height
+      const double sign = hs >= 0 ? 1.0 : -1.0;
+      if (!(SeedHeightAccepted(std::abs(hs), o) && sign * h.n.dot(up_camera) >= cos_tilt)) {
+        return false;
+      }
+      std::size_t in = 0;
+      for (const Eigen::Vector3d& p : *points) in += std::abs(h.n.dot(p) + h.d) < fit;
+      return static_cast<double>(in) >= share * static_cast<double>(points->size());
+    };
   };
-  oneclick_detail::Plane plane =
-      oneclick_detail::FitPlaneRansac(pts, fit, 7331u, accept, o.support_lo_ransac != 0);
+  // The support reaches beyond the object: a plane holding too little of the ring is one of the
+  // object's faces (or a plane through it), not what it stands on.
+  oneclick_detail::Plane plane = oneclick_detail::FitPlaneRansac(
+      pts, fit, 7331u, accepts(ring_pts, o.support_min_ring_share), o.support_lo_ransac != 0);
   // support_near_min_share: no plane reaches the ring (the object stands on a raised platform
   // whose top lies inside the inner sphere): the plane holding that share of the points inside
   // the inner sphere, with the same tilt and seed-height tests; only its band is the support.
   bool near_only = false;
   if (!plane.valid && o.support_near_min_share > 0 && !near_pts.empty()) {
-    auto accept_near = [&](const oneclick_detail::Plane& h) {
-      const double hs = h.n.dot(seed) + h.d;
-      const double sign = hs >= 0 ? 1.0 : -1.0;
-      if (!(SeedHeightAccepted(std::abs(hs), o) && sign * h.n.dot(up_camera) >= cos_tilt)) {
-        return false;
-      }
-      std::size_t in_near = 0;
-      for (const Eigen::Vector3d& p : near_pts) in_near += std::abs(h.n.dot(p) + h.d) < fit;
-      return static_cast<double>(in_near) >=
-             o.support_near_min_share * static_cast<double>(near_pts.size());
-    };
-    plane = oneclick_detail::FitPlaneRansac(near_pts, fit, 7331u, accept_near,
+    plane = oneclick_detail::FitPlaneRansac(near_pts, fit, 7331u,
+                                            accepts(near_pts, o.support_near_min_share),
                                             o.support_lo_ransac != 0);
     near_only = plane.valid;
   }

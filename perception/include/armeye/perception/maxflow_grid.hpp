@@ -113,13 +113,13 @@ class GridMaxFlow {
   void Init(const GridGraph8<Cap>& graph);
   // Fixes the pixels whose terminal residual exceeds the total residual of their arcs toward
   // the other terminal (a source pixel's arcs out, a sink pixel's arcs in): such a pixel is on
-  // that terminal's side in every minimum cut, so its arcs are folded into the neighbours'
-  // terminal residuals (an arc i -> j of a fixed source pixel i is paid exactly when j is on
-  // the sink side, like a source arc of j; the arcs j -> i are never paid) and removed. The
-  // cut function is unchanged up to the flow value, so the max-flow value and the minimal
-  // source side are those of the original graph; neighbours are checked again as their
-  // residuals grow (a seed fixes its whole interior and what it dominates). Not a flow
-  // operation: Solve only (Resolve needs the residual graph of a flow).
+  // that terminal's side in every minimum cut. Its arcs to free pixels are folded into their
+  // terminal residuals and removed (an arc i -> j of a fixed source pixel i is paid exactly when
+  // j is on the sink side, like a source arc of j; the arcs j -> i are never paid), arcs between
+  // two fixed pixels are left (never searched) but for the paid source-to-sink ones, counted in
+  // the flow. The cut function is unchanged up to the flow value, so the max-flow value and the
+  // minimal source side are those of the original graph. Not a flow operation: Solve only
+  // (Resolve needs the residual graph of a flow). Sets Node::fixed (1 / 3 source, 2 / 4 sink).
   void FixDominant(int w, int h);
   // Saturates the paths source -> i -> j -> sink of one arc (node i with terminal residual > 0,
   // neighbour j with terminal residual < 0) in one sweep before the search: a valid
